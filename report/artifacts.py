@@ -30,6 +30,11 @@ def cube_path() -> Path:
     return Path(os.environ.get("SHAPEMATTERS_CUBE", "data/campaigns/paper/cube.nc"))
 
 
+def default_backend() -> str:
+    """The engine whose runs the report shows: ``$SHAPEMATTERS_BACKEND``, else numba."""
+    return os.environ.get("SHAPEMATTERS_BACKEND", "numba")
+
+
 def campaign_dir() -> Path:
     return Path(os.environ.get("SHAPEMATTERS_CAMPAIGN", cube_path().parent))
 
@@ -39,7 +44,8 @@ def load_cube(path: str | None = None) -> xr.Dataset:
     return cube_io.read_cube(path or cube_path())
 
 
-def analysis_table(cube: xr.Dataset, backend: str = "numba") -> pd.DataFrame:
+def analysis_table(cube: xr.Dataset, backend: str | None = None) -> pd.DataFrame:
+    backend = backend or default_backend()
     return cube_io.analysis_table(cube, backend=backend)
 
 
@@ -68,23 +74,24 @@ def _analysis_cached(path: str, backend: str, n_bootstrap: int, n_permutations: 
                          reference=REFERENCE if REFERENCE in table.index else None)
 
 
-def analysis(backend: str = "numba", n_bootstrap: int = 1000, n_permutations: int = 9999):
+def analysis(backend: str | None = None, n_bootstrap: int = 1000, n_permutations: int = 9999):
     """The full analysis of the cube (cached: every table and figure below shares it)."""
+    backend = backend or default_backend()
     return _analysis_cached(str(cube_path()), backend, n_bootstrap, n_permutations)
 
 
 # ------------------------------------------------------------------ tables
-def table1(backend: str = "numba") -> pd.DataFrame:
+def table1(backend: str | None = None) -> pd.DataFrame:
     from shapematters.analysis.tables import format_table1
 
     return format_table1(analysis(backend).summary)
 
 
-def table2(backend: str = "numba") -> pd.DataFrame:
+def table2(backend: str | None = None) -> pd.DataFrame:
     return analysis(backend).table2
 
 
-def screen_table(backend: str = "numba") -> pd.DataFrame:
+def screen_table(backend: str | None = None) -> pd.DataFrame:
     """The |r| > 0.85 screen: every descriptor, kept or dropped, and the pair that dropped it."""
     screen = analysis(backend).screen
     rows = [{"descriptor": key, "retained": "yes", "dropped for": "", "r": np.nan,
@@ -94,7 +101,7 @@ def screen_table(backend: str = "numba") -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def model_comparison_tables(backend: str = "numba") -> dict[str, pd.DataFrame]:
+def model_comparison_tables(backend: str | None = None) -> dict[str, pd.DataFrame]:
     from shapematters.analysis.tables import model_comparison_table
 
     return {out: model_comparison_table(comp)
@@ -102,7 +109,7 @@ def model_comparison_tables(backend: str = "numba") -> dict[str, pd.DataFrame]:
             if out.startswith("peak_force_kN")}
 
 
-def bootstrap_table(backend: str = "numba") -> pd.DataFrame:
+def bootstrap_table(backend: str | None = None) -> pd.DataFrame:
     """Beyond the paper: bootstrap intervals of each final model's R2 and adj R2."""
     rows = []
     for out, boot in analysis(backend).bootstrap.items():
@@ -112,7 +119,7 @@ def bootstrap_table(backend: str = "numba") -> pd.DataFrame:
     return pd.concat(rows, ignore_index=True) if rows else pd.DataFrame()
 
 
-def selection_frequencies(backend: str = "numba") -> pd.DataFrame:
+def selection_frequencies(backend: str | None = None) -> pd.DataFrame:
     """Beyond the paper: how often each descriptor is selected over bootstrap resamples."""
     freq = {out: boot.selection_frequency for out, boot in analysis(backend).bootstrap.items()}
     return pd.DataFrame(freq).T
@@ -134,8 +141,9 @@ def quality_table(cube: xr.Dataset | None = None) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def headline(backend: str = "numba") -> dict[str, float]:
+def headline(backend: str | None = None) -> dict[str, float]:
     """Numbers quoted in the report's text."""
+    backend = backend or default_backend()
     cube = load_cube()
     out = {}
     for mode in cube["mode"].values:
@@ -150,19 +158,19 @@ def headline(backend: str = "numba") -> dict[str, float]:
 
 
 # ------------------------------------------------------------------ figures
-def figure2(backend: str = "numba"):
+def figure2(backend: str | None = None):
     from shapematters.analysis.figures import correlation_figure
 
     return correlation_figure(analysis(backend).correlation)
 
 
-def figure7(backend: str = "numba"):
+def figure7(backend: str | None = None):
     from shapematters.analysis.figures import panels_by_mode, r2_heatmap_figure
 
     return r2_heatmap_figure(panels_by_mode(analysis(backend).regressions))
 
 
-def figure8(backend: str = "numba"):
+def figure8(backend: str | None = None):
     from shapematters.analysis.figures import model_comparison_figure
 
     comps = {out: comp for out, comp in analysis(backend).comparisons.items()
@@ -170,8 +178,9 @@ def figure8(backend: str = "numba"):
     return model_comparison_figure(comps)
 
 
-def force_strain_figure(mode: str, backend: str = "numba", highlight=DAMAGE_SPECIMENS):
+def force_strain_figure(mode: str, backend: str | None = None, highlight=DAMAGE_SPECIMENS):
     """Figures 3 and 4: force vs axial strain of every specimen; the reference disk in red."""
+    backend = backend or default_backend()
     import matplotlib.pyplot as plt
 
     cube = load_cube()
@@ -197,13 +206,14 @@ def force_strain_figure(mode: str, backend: str = "numba", highlight=DAMAGE_SPEC
     return fig
 
 
-def damage_figure(mode: str, backend: str = "numba", specimens=DAMAGE_SPECIMENS,
+def damage_figure(mode: str, backend: str | None = None, specimens=DAMAGE_SPECIMENS,
                   directory: Path | None = None):
     """Figures 5 and 6: bond strain at the recorded moments, projected on the y-z plane.
 
     Colour is bond strain (blue compression, red tension, symmetric scale);
     broken bonds are black.  Reads the run files, which keep the snapshots.
     """
+    backend = backend or default_backend()
     import matplotlib.pyplot as plt
 
     directory = directory or campaign_dir()
@@ -244,7 +254,7 @@ def damage_figure(mode: str, backend: str = "numba", specimens=DAMAGE_SPECIMENS,
     return fig
 
 
-def mechanical_summary_text(backend: str = "numba") -> str:
+def mechanical_summary_text(backend: str | None = None) -> str:
     """The paragraph of section 4.1 with this campaign's numbers."""
     n = headline(backend)
     parts = []

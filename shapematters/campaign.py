@@ -10,7 +10,9 @@ A campaign directory holds::
 Each run file is written atomically when its run finishes and carries the hash
 of the configuration that produced it, so an interrupted campaign rerun with
 the same configuration skips every finished run and loses nothing; a changed
-configuration is refused rather than mixed with old runs.
+configuration is refused rather than mixed with old runs.  Each packing records
+the SHA-256 of the STL it was made from: a specimen whose STL changed is packed
+again and its runs are redone (run files record the packing they broke).
 
 Runs go to a Dask cluster: a ``LocalCluster`` (one single-threaded worker per
 core) by default, a ``dask_jobqueue.SLURMCluster`` when ``scheduler="slurm"``,
@@ -45,6 +47,11 @@ class CampaignConfig:
     material: str = "siltstone_placeholder"
     static_options: tuple[tuple[str, object], ...] = ()
     dynamic_options: tuple[tuple[str, object], ...] = ()
+    #: The packer that made (or will make) ``packings/``: a campaign packed by another
+    #: packer version is refused instead of mixing packings.
+    packing: str = dataclasses.field(default_factory=lambda: _packing_version())
+    #: The package version whose engines ran the campaign.
+    version: str = dataclasses.field(default_factory=lambda: _package_version())
 
     def __post_init__(self) -> None:
         from shapematters.backends import registry
@@ -67,8 +74,21 @@ class CampaignConfig:
         """Hash of everything that determines one run's numbers (not the list of specimens)."""
         options = self.static_options if mode == "static" else self.dynamic_options
         key = {"backend": backend, "mode": mode, "particles_across": self.particles_across,
-               "seed": self.seed, "material": self.material, "options": list(options)}
+               "seed": self.seed, "material": self.material, "options": list(options),
+               "packing": self.packing, "version": self.version}
         return hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def _packing_version() -> str:
+    from shapematters.backends.packing import PACKING_ALGORITHM, PACKING_VERSION
+
+    return f"{PACKING_ALGORITHM} {PACKING_VERSION}"
+
+
+def _package_version() -> str:
+    from shapematters import __version__
+
+    return __version__
 
 
 @dataclasses.dataclass(frozen=True)
@@ -94,6 +114,7 @@ def run_task(task: RunTask) -> str:
     engine = backends.load_class(task.backend_spec)(material=task.material, seed=task.seed)
     result = engine.run(specimen, task.mode, **task.options)
     result.provenance["campaign_run_hash"] = task.run_hash
+    result.provenance["campaign_packing_sha256"] = specimen.fingerprint()
     cube.write_run(task.out_path, result, specimen)
     return task.out_path
 
@@ -141,19 +162,22 @@ class Campaign:
         mine = self.config.as_dict()
         if path.exists():
             theirs = json.loads(path.read_text())
-            comparable = {k: v for k, v in theirs.items() if k not in ("specimens", "backends",
-                                                                        "modes")}
-            if comparable != {k: v for k, v in mine.items()
-                              if k not in ("specimens", "backends", "modes")}:
+            free = ("specimens", "backends", "modes")  # may grow between reruns
+            differ = sorted(k for k in set(theirs) | set(mine)
+                            if k not in free and theirs.get(k) != mine.get(k))
+            if differ:
+                what = ", ".join(f"{k}: {theirs.get(k)!r} there, {mine.get(k)!r} now"
+                                 for k in differ)
                 raise InputError(
-                    f"{self.directory} holds a campaign with another configuration; use a new "
-                    "--out directory (or delete it) instead of mixing runs")
+                    f"{self.directory} holds a campaign with another configuration ({what}); "
+                    "use a new --out directory (or delete it) instead of mixing runs")
         else:
             write_text_atomic(path, json.dumps(mine, indent=2, sort_keys=True) + "\n")
 
     def pack(self, progress: bool | None = None) -> dict[str, Path]:
         """Pack every specimen once (cached in ``packings/``)."""
         from shapematters.backends import Specimen
+        from shapematters.io import sha256_file
         from shapematters.progress import progress as bar
 
         self._check_config()
@@ -162,19 +186,29 @@ class Campaign:
         for name, stl in bar(library.items(), desc="packing", total=len(library),
                              enabled=progress):
             path = self.packing_path(name)
-            if not path.exists():
-                specimen = Specimen.from_mesh(stl, particles_across=self.config.particles_across,
-                                              seed=self.config.seed, name=name, rest=False)
-                specimen.save(path)
+            source = sha256_file(stl)
+            if path.exists():
+                # a packing records the STL it was made from; one made from an older version
+                # of the specimen is redone (packings imported without a record are kept)
+                made_from = Specimen.load(path).packing_info.get("source_sha256")
+                if made_from in (None, source):
+                    out[name] = path
+                    continue
+            specimen = Specimen.from_mesh(stl, particles_across=self.config.particles_across,
+                                          seed=self.config.seed, name=name, rest=False)
+            specimen.packing_info["source_sha256"] = source
+            specimen.save(path)
             out[name] = path
         return out
 
     def tasks(self) -> list[RunTask]:
         """Every run of the campaign that has no valid run file yet."""
         from shapematters import cube
-        from shapematters.backends import spec
+        from shapematters.backends import Specimen, spec
 
         packings = {name: self.packing_path(name) for name in self.library()}
+        fingerprints = {name: Specimen.load(path).fingerprint()
+                        for name, path in packings.items() if path.exists()}
         todo = []
         for backend in self.config.backends:
             for mode in self.config.modes:
@@ -184,13 +218,13 @@ class Campaign:
                 for name, packing in packings.items():
                     path = self.run_path(name, mode, backend)
                     if path.exists():
-                        done = cube.read_netcdf(path)
-                        stored = json.loads(done.attrs["provenance_json"]).get(
-                            "campaign_run_hash")
-                        if stored == run_hash:
+                        done = json.loads(cube.read_netcdf(path).attrs["provenance_json"])
+                        if done.get("campaign_run_hash") != run_hash:
+                            raise InputError(f"{path} was made with another configuration; "
+                                             "delete it or use a new campaign directory")
+                        if done.get("campaign_packing_sha256") == fingerprints.get(name):
                             continue
-                        raise InputError(f"{path} was made with another configuration; "
-                                         "delete it or use a new campaign directory")
+                        # its specimen was repacked since (a changed STL): run it again
                     todo.append(RunTask(name, mode, backend, spec(backend), str(packing),
                                         str(path), run_hash,
                                         self.config.material, self.config.seed, options))

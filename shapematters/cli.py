@@ -26,6 +26,8 @@ COMMAND_MODULES = (
     "shapematters.commands.run",
     "shapematters.commands.predict",
     "shapematters.commands.crossval",
+    "shapematters.commands.report",
+    "shapematters.commands.paper",
 )
 
 

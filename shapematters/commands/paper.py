@@ -1,0 +1,110 @@
+"""``shapematters paper``: the main job, every stage of the paper from nothing to the report.
+
+Stages, each resumable (a finished stage's files are kept and reused on a rerun):
+
+1. the specimen library (``<data>/specimens``; STLs that match the manifest are kept),
+2. the descriptor table (``<data>/descriptors.csv``; recomputed only when an STL changed),
+3. the DEM campaign, static and dynamic, on the built-in Numba engine
+   (``<data>/campaigns/paper``: one run file per finished run, then ``cube.nc``),
+4. the report (``<report-dir>/shape-matters.html`` and ``.pdf``), rendered offline.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+#: The campaign directory of the paper job, under the data directory.
+PAPER_CAMPAIGN = Path("campaigns") / "paper"
+
+
+def register(subparsers) -> argparse.ArgumentParser:
+    parser = subparsers.add_parser(
+        "paper", help="the main job: specimens, descriptors, DEM campaign, cube, report",
+        description="Reproduce the paper end to end: the specimen library, its descriptor "
+        "table, the static and dynamic DEM campaign (Numba engine), the results cube and the "
+        "report.  Every stage is resumable: rerun the same command after an interruption and "
+        "finished work is kept.")
+    parser.add_argument("--data", default="data", help="data directory, default %(default)s")
+    parser.add_argument("--report-dir", default="report/_build",
+                        help="where the rendered report goes, default %(default)s")
+    parser.add_argument("--particles-across", type=float, default=None,
+                        help="DEM resolution: mean particle diameters across h0 "
+                        "(default: the campaign default, 12)")
+    parser.add_argument("--backend", default="numba",
+                        help="DEM engine of the campaign: numba (default), esys or yade "
+                        "(the same packings; see `shapematters crossval`)")
+    parser.add_argument("--specimens", default=None,
+                        help="comma-separated subset of the library to run (default: all 19)")
+    parser.add_argument("--scheduler", choices=("local", "slurm", "serial"), default="local",
+                        help="Dask LocalCluster (default), SLURM via dask-jobqueue, or serial")
+    parser.add_argument("--workers", type=int, default=None,
+                        help="local: worker processes (default: cores); slurm: jobs")
+    parser.add_argument("--skip-report", action="store_true", help="stop after the cube")
+    parser.set_defaults(func=run)
+    return parser
+
+
+def descriptors_up_to_date(csv_path: Path, stls: list[Path]) -> bool:
+    """True when ``csv_path`` was computed from exactly these STL files (by SHA-256)."""
+    from shapematters.io import sha256_file
+
+    sidecar = csv_path.with_name(csv_path.name + ".units.json")
+    if not (csv_path.exists() and sidecar.exists()):
+        return False
+    recorded = json.loads(sidecar.read_text()).get("specimens", {})
+    current = {p.stem: sha256_file(p) for p in stls}
+    return {k: v.get("sha256") for k, v in recorded.items()} == current
+
+
+def run(args) -> int:
+    from shapematters.campaign import Campaign, CampaignConfig
+    from shapematters.descriptors.library import build_library
+    from shapematters.descriptors.table import write_descriptor_table
+
+    data = Path(args.data)
+    specimen_dir = data / "specimens"
+    build_library(specimen_dir, progress=None)
+    stls = sorted(specimen_dir.glob("rock_*.stl"))
+    print(f"[1/4] specimen library: {len(stls)} specimens in {specimen_dir}", flush=True)
+
+    descriptors_csv = data / "descriptors.csv"
+    if not descriptors_up_to_date(descriptors_csv, stls):
+        write_descriptor_table(stls, descriptors_csv)
+    print(f"[2/4] descriptor table {descriptors_csv}", flush=True)
+
+    options = {"backends": (args.backend,)}
+    if args.particles_across is not None:
+        options["particles_across"] = args.particles_across
+    if args.specimens:
+        options["specimens"] = tuple(s.strip() for s in args.specimens.split(",") if s.strip())
+    campaign_dir = data / PAPER_CAMPAIGN if args.backend == "numba" else \
+        data / f"{PAPER_CAMPAIGN}-{args.backend}"
+    campaign = Campaign(campaign_dir,
+                        CampaignConfig(specimen_dir=str(specimen_dir), **options))
+    campaign.pack()
+    total = len(campaign.tasks())
+    done: list[str] = []
+
+    def report_run(path: str) -> None:  # one line per finished run: progress in any log
+        done.append(path)
+        run = Path(path)
+        print(f"      run {len(done)}/{total}: {run.parent.parent.name} {run.parent.name} "
+              f"{run.stem}", flush=True)
+
+    written = campaign.run(scheduler=args.scheduler, n_workers=args.workers,
+                           on_done=report_run)
+    cube_path = campaign.build_cube(descriptors_csv)
+    print(f"[3/4] results cube {cube_path} ({len(written)} new run(s))", flush=True)
+
+    if args.skip_report:
+        return 0
+    from shapematters.report.render import render
+
+    written_report = render(out_dir=args.report_dir,
+                            env={"SHAPEMATTERS_CUBE": str(cube_path.resolve()),
+                                 "SHAPEMATTERS_CAMPAIGN": str(campaign.directory.resolve()),
+                                 "SHAPEMATTERS_BACKEND": args.backend})
+    print(f"[4/4] report {written_report.get('html')} and {written_report.get('pdf')}")
+    return 0

@@ -1,0 +1,43 @@
+"""``shapematters report``: render the paper's report from a results cube (offline)."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def register(subparsers) -> argparse.ArgumentParser:
+    parser = subparsers.add_parser(
+        "report", help="render the report (tables and figures) from a results cube",
+        description="Execute report/shape-matters.qmd against a results cube and write HTML "
+        "and PDF, offline (jupytext, nbclient, pandoc, Typst); the same document renders with "
+        "`quarto render` where Quarto is installed.")
+    parser.add_argument("--cube", default="data/campaigns/paper/cube.nc",
+                        help="results cube (from `shapematters run` or `paper`), default "
+                        "%(default)s")
+    parser.add_argument("--out", default="report/_build",
+                        help="output directory, default %(default)s")
+    parser.add_argument("--formats", default="html,pdf",
+                        help="comma-separated: html, pdf (default %(default)s)")
+    parser.set_defaults(func=run)
+    return parser
+
+
+def run(args) -> int:
+    from pathlib import Path
+
+    from shapematters.errors import InputError
+    from shapematters.report.render import render
+
+    cube = Path(args.cube)
+    if not cube.exists():
+        raise InputError(f"results cube {cube} not found; make it with `shapematters paper` "
+                         "or `shapematters run`")
+    formats = tuple(f.strip() for f in args.formats.split(",") if f.strip())
+    unknown = sorted(set(formats) - {"html", "pdf"})
+    if unknown:
+        raise InputError(f"unknown report format(s) {', '.join(unknown)}; use html and/or pdf")
+    written = render(out_dir=args.out, formats=formats,
+                     env={"SHAPEMATTERS_CUBE": str(cube.resolve()),
+                          "SHAPEMATTERS_CAMPAIGN": str(cube.resolve().parent)})
+    print("wrote " + ", ".join(str(written[f]) for f in formats if f in written))
+    return 0
