@@ -1,4 +1,5 @@
-"""Sessions: ``nox -s library`` (the main job), ``nox -s tests``, ``nox -s lint``, ``nox -s bench``.
+"""Sessions: ``nox -s paper`` (the main job), ``nox -s tests``, ``nox -s library``, ``nox -s lint``,
+``nox -s bench``.
 
 Runs on a fresh machine with nothing but the package registries: virtual
 environments are made by uv from the Python that runs nox (uv never downloads
@@ -54,8 +55,20 @@ def bench(session: nox.Session) -> None:
 
 
 @nox.session(python=PYTHON)
+def paper(session: nox.Session) -> None:
+    """The main job: the paper end to end (library, descriptors, DEM campaign, cube, report).
+
+    Resumable: rerun after an interruption and finished runs are kept.  Extra
+    arguments go to ``shapematters paper`` (e.g. ``nox -s paper -- --scheduler serial``).
+    """
+    session.install(".[distributed,report]")
+    session.run("shapematters", "paper", *session.posargs,
+                env={"MPLBACKEND": "Agg", "NUMBA_CACHE_DIR": str(ROOT / ".nox" / "numba-cache")})
+
+
+@nox.session(python=PYTHON)
 def library(session: nox.Session) -> None:
-    """The main job: the specimen library (data/specimens) and its descriptor table."""
+    """The first two stages only: the specimen library (data/specimens) and its descriptors."""
     session.install(".")
     session.run("shapematters", "specimens", "--out", "data/specimens")
     stls = sorted(str(p) for p in (ROOT / "data" / "specimens").glob("rock_*.stl"))

@@ -1,12 +1,13 @@
 """The default platen speed: the fastest at which F_f changes by less than 2 % when it is halved.
 
 The paper loaded at 1 mm/s (~1e6 steps per test).  For a sequence of speeds
-v, v/2, v/4, ... this script runs the static scene on the D20 x H10 disk and
-two irregular rocks (coarse packings, same seed) and reports F_f(v) and
+v, v/2, v/4, ... this script runs the static scene on the library's reference disk
+rock_019 and two irregular rocks (rock_004, rock_011), packed at the campaign's
+resolution (12 particles across by default) with the campaign's seed and reports F_f(v) and
 ``|F_f(v) - F_f(v/2)| / F_f(v/2)``; the default is the fastest speed whose
 change is below 2 % on every specimen.  Table: ``benchmarks/results/platen_speed.csv``.
 
-Run: ``python benchmarks/platen_speed.py [particles_across]``.
+Run: ``python benchmarks/platen_speed.py [particles_across]`` (minutes on one core).
 """
 
 from __future__ import annotations
@@ -17,48 +18,31 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-SPEEDS_M_S = (0.8, 0.4, 0.2, 0.1, 0.05, 0.025, 0.0125)
+SPEEDS_M_S = (0.4, 0.2, 0.1, 0.05, 0.025, 0.0125)
+#: The paper's damage-figure specimens: the reference disk and two irregular rocks.
+SPECIMENS = ("rock_019", "rock_004", "rock_011")
 TOLERANCE = 0.02
 RESULTS = Path(__file__).parent / "results"
 
 
-def specimens(particles_across: float):
-    import trimesh
+def specimens(particles_across: float, names=SPECIMENS):
+    """The library's disk and two rocks, packed as a campaign packs them (same seed, rest=False)."""
+    import tempfile
 
     from shapematters.backends.specimen import Specimen
+    from shapematters.descriptors.library import build_library
 
-    disk = trimesh.creation.cylinder(radius=10.0, height=10.0, sections=64)
-    out = [Specimen.from_mesh(disk, particles_across=particles_across, seed=0, rest=False,
-                              name="rock_019")]
-    try:
-        from shapematters.descriptors.generator import generate_rock  # the specimen library
-
-        meshes = [generate_rock(seed) for seed in (4, 11)]
-    except Exception:  # a deformed ellipsoid if the generator is not available
-        meshes = [_rock(seed) for seed in (4, 11)]
-    for seed, mesh in zip((4, 11), meshes, strict=True):
-        out.append(Specimen.from_mesh(mesh, particles_across=particles_across, seed=0,
-                                      name=f"rock_{seed:03d}"))
-    return out
+    library = Path(tempfile.gettempdir()) / "shapematters-platen-speed-library"
+    build_library(library, progress=None)  # reuses the STLs when they are already there
+    return [Specimen.from_mesh(library / f"{name}.stl", particles_across=particles_across,
+                               seed=0, rest=False, name=name) for name in names]
 
 
-def _rock(seed: int):
-    import trimesh
-
-    rng = np.random.default_rng(seed)
-    mesh = trimesh.creation.icosphere(subdivisions=3, radius=10.0)
-    d = mesh.vertices / np.linalg.norm(mesh.vertices, axis=1)[:, None]
-    bumps = 1.0 + 0.12 * np.sin(rng.uniform(2, 4) * d[:, 0] + rng.uniform(0, 6)) * np.cos(
-        rng.uniform(2, 4) * d[:, 1])
-    mesh.vertices = d * 10.0 * bumps[:, None] * rng.uniform(0.6, 1.2, 3)
-    return mesh
-
-
-def main(particles_across: float = 5.0) -> pd.DataFrame:
+def main(particles_across: float = 12.0) -> pd.DataFrame:
     from shapematters import backends
     from shapematters.io import atomic_path
 
-    engine = backends.get("numba", threads=1, rest_length="initial_distance")
+    engine = backends.get("numba", threads=1)
     rows = []
     for specimen in specimens(particles_across):
         for speed in SPEEDS_M_S:
@@ -87,4 +71,4 @@ def main(particles_across: float = 5.0) -> pd.DataFrame:
 
 
 if __name__ == "__main__":
-    main(float(sys.argv[1]) if len(sys.argv) > 1 else 5.0)
+    main(float(sys.argv[1]) if len(sys.argv) > 1 else 12.0)
