@@ -1,6 +1,9 @@
-"""Real scanned stones (metres, ~5000 faces), read from ../shared, never copied.
+"""Real scanned stones (metres, ~5000 faces).
 
-Skipped only where the folder is absent (users' clones do not have it).
+The MIT-licensed quarry stone ships with the tests (tests/data/real_stones, with its
+attribution) and is tested on every clone.  The three ashlar scans (MPL-2.0 / GPL-3.0) may not be
+copied into the repository: they are read from ../shared, and their tests are skipped only where
+that folder is absent (users' clones do not have it).
 """
 
 from __future__ import annotations
@@ -17,8 +20,26 @@ from shapematters.errors import MeshError
 
 STONES = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "real_stones"
 FILES = sorted(STONES.glob("*.obj")) + sorted(STONES.glob("*.ply")) if STONES.is_dir() else []
+#: The bundled MIT stone (always present).
+QUARRY_STONE = Path(__file__).parent / "data" / "real_stones" / "low_res_AAA.ply"
 
-pytestmark = pytest.mark.skipif(not FILES, reason=f"real stones not present at {STONES}")
+needs_shared = pytest.mark.skipif(not FILES, reason=f"ashlar stones not present at {STONES}")
+
+
+@pytest.fixture(scope="module")
+def quarry():
+    return compute(QUARRY_STONE, units="m")
+
+
+def test_bundled_quarry_stone_gives_sane_descriptors(quarry):
+    assert all(math.isfinite(x) for x in quarry.values())
+    for key in ("zingg_c_a", "zingg_i_l", "zingg_s_i", "wadell_sphericity", "convexity",
+                "circumscribed_sphericity", "inscribed_sphericity", "krumbein_sphericity"):
+        assert 0.0 < quarry[key] <= 1.0 + 1e-9, key
+    # its extents are 0.200 x 0.107 x 0.131 m: S/L of the bounding box is about 0.107 / 0.200
+    assert 0.4 < quarry["zingg_c_a"] < 0.7
+    as_mm = load_mesh(QUARRY_STONE, units="mm")  # the file's numbers read as mm
+    assert quarry["sa_v"] == pytest.approx(as_mm.area / as_mm.volume / 1000, rel=1e-9)
 
 
 @pytest.fixture(scope="module")
@@ -26,6 +47,7 @@ def values():
     return {path.stem: compute(path, units="m") for path in FILES}
 
 
+@needs_shared
 def test_all_four_stones_give_sane_descriptors(values):
     assert len(values) == 4
     for name, v in values.items():
@@ -44,6 +66,7 @@ def test_all_four_stones_give_sane_descriptors(values):
     assert values["ashlar_1050"]["zingg_c_a"] < 0.3
 
 
+@needs_shared
 def test_sa_v_is_in_per_mm_and_scales_with_size(values):
     """SA/V of a stone read in metres is 1000 x smaller per mm than if its numbers
     were millimetres; and the smallest stone (0.2 m) has the largest SA/V."""
@@ -55,7 +78,7 @@ def test_sa_v_is_in_per_mm_and_scales_with_size(values):
 
 
 def _corrupt(tmp_path, kind):
-    mesh = trimesh.load(STONES / "ashlar_923.obj", force="mesh", process=True)
+    mesh = trimesh.load(QUARRY_STONE, force="mesh", process=True)
     if kind == "holes":
         mesh = trimesh.Trimesh(mesh.vertices, mesh.faces[10:], process=False)
     elif kind == "nan":
@@ -66,7 +89,7 @@ def _corrupt(tmp_path, kind):
         other = mesh.copy()
         other.apply_translation([5.0, 0.0, 0.0])
         mesh = trimesh.util.concatenate([mesh, other])
-    path = tmp_path / f"ashlar_923_{kind.replace(' ', '_')}.obj"
+    path = tmp_path / f"quarry_{kind.replace(' ', '_')}.obj"
     lines = [f"v {x:.17g} {y:.17g} {z:.17g}" for x, y, z in mesh.vertices]
     lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in mesh.faces]
     path.write_text("\n".join(lines) + "\n")
@@ -85,5 +108,5 @@ def test_repair_mends_a_holed_stone(tmp_path):
     path = _corrupt(tmp_path, "holes")
     mesh = load_mesh(path, units="m", repair=True)
     assert mesh.is_watertight and mesh.metadata["repairs"]
-    original = load_mesh(STONES / "ashlar_923.obj", units="m")
+    original = load_mesh(QUARRY_STONE, units="m")
     assert mesh.volume == pytest.approx(original.volume, rel=1e-2)
