@@ -2,7 +2,10 @@
 
 Skipped with a reason only when an engine is not installed (users may not
 have it); in CI both are installed, so nothing here is skipped.  Sizes are
-kept small (2 to 108 particles) so the whole file runs in about a minute.
+kept small (2 to 108 particles) and runs are shared: one static run per
+engine on the 108-sphere FCC block (``static_results``, through
+:func:`shapematters.crossval.run`) and one two-particle run per engine at a
+common time step (``pair_results``) serve several tests each.
 """
 
 from __future__ import annotations
@@ -56,16 +59,46 @@ def fcc():
     return fcc_block()
 
 
+def _installed(names):
+    from shapematters import backends
+
+    status = backends.available()
+    return [name for name in names if status[name][0]]
+
+
 @pytest.fixture(scope="module")
 def static_results(fcc):
-    """One static run per installed engine on the FCC block, shared by several tests."""
-    out = {}
-    for name in ENGINES:
-        try:
-            cls = _backend_class(name)
-        except pytest.skip.Exception:
-            continue
-        out[name] = cls(timeout_s=600).run_static(fcc, platen_speed_m_s=1.0, record_every=50)
+    """One static run per installed engine (and Numba) on the FCC block, via crossval.run."""
+    from shapematters import crossval
+
+    names = _installed(["numba", *ENGINES])
+    results = crossval.run([fcc], backends=names, modes=("static",),
+                           backend_options={"numba": {"threads": 1},
+                                            "esys": {"timeout_s": 600},
+                                            "yade": {"timeout_s": 600}},
+                           scene_options={"static": {"platen_speed_m_s": 1.0,
+                                                     "record_every": 50}},
+                           show_progress=False)
+    return {r.backend: r for r in results}
+
+
+@pytest.fixture(scope="module")
+def pair_results():
+    """Two touching bonded spheres, every installed engine at Numba's time step.
+
+    0.1 m/s with a 2 % ramp to 0.4 % strain (~1500 steps); the same dt for all
+    engines, so that Numba and ESyS (the same law) may be compared to 1e-6.
+    """
+    from shapematters import backends
+
+    pair = pair_specimen()
+    options = dict(platen_speed_m_s=0.1, max_strain=0.004, record_every=20,
+                   ramp_time_fraction=0.02)
+    numba = backends.get("numba", threads=1).run_static(pair, **options)
+    out = {"numba": numba, "specimen": pair}
+    for name in _installed(ENGINES):
+        out[name] = backends.get(name, timeout_s=300).run_static(
+            pair, dt_s=numba.provenance["dt_s"], **options)
     return out
 
 
@@ -81,25 +114,59 @@ def test_unavailable_engine_message_names_apt_get(name, monkeypatch):
 
 
 @pytest.mark.parametrize("name", ENGINES)
-def test_two_particle_axial_stiffness_is_the_series_of_springs(name):
+def test_two_particle_axial_stiffness_is_the_series_of_springs(name, pair_results):
     """Two touching bonded spheres between platens: K = 1 / (1/k_w + 1/K_r + 1/k_w).
 
     K_a = K h0 (force per unit strain).  With K_r = k_w = pi E r / 2 this is
     K_r h0 / 3.  Loading at 0.1 m/s with a short ramp, the inertial lag of the
-    transient leaves a few 1e-5 relative (measured: ESyS 2.8e-5, YADE 6.7e-6),
-    so the tolerance is 1e-4.
+    transient leaves a few 1e-5 relative (measured at the engines' own dt:
+    ESyS 2.8e-5, YADE 6.7e-6), so the tolerance is 1e-4.
     """
-    cls = _backend_class(name)
-    s = pair_specimen()
+    _backend_class(name)
+    res = pair_results[name]
+    s = pair_results["specimen"]
     r = 0.5e-3
     k_r = brittle_beam_bond(np.array([2 * r]), MAT).kr[0]
     k_w = wall_stiffness(r, MAT)
     expected_kN = 1.0 / (2.0 / k_w + 1.0 / k_r) * s.h0_mm * 1e-3 / 1e3
-    res = cls(timeout_s=300).run_static(s, platen_speed_m_s=0.1, max_strain=0.004,
-                                        record_every=20, ramp_time_fraction=0.02)
     assert res.stiffness_kN == pytest.approx(expected_kN, rel=1e-4)
     assert res.provenance["stop_reason"] == "max_strain"
     assert len(res.events) == 0  # compression never breaks a BrittleBeam bond
+
+
+def test_two_particle_elastic_numba_esys_yade_same_time_step(pair_results):
+    """Same law, same scene, same dt: Numba and ESyS agree to 1e-6 (issue 4).
+
+    Measured: |K_numba / K_esys - 1| = 1.7e-11; YADE (its own law, matched
+    stiffnesses) 8.7e-6.
+    """
+    if not {"esys", "yade"} <= set(pair_results):
+        pytest.skip("needs both engines")
+    numba, esys, yade = (pair_results[k] for k in ("numba", "esys", "yade"))
+    assert esys.provenance["dt_s"] == numba.provenance["dt_s"] == yade.provenance["dt_s"]
+    assert esys.stiffness_kN == pytest.approx(numba.stiffness_kN, rel=1e-6)
+    assert yade.stiffness_kN == pytest.approx(numba.stiffness_kN, rel=1e-4)
+    assert esys.peak_force_kN == pytest.approx(numba.peak_force_kN, rel=1e-6)
+
+
+@pytest.mark.parametrize("name", ENGINES)
+def test_a_bond_broken_before_the_first_record_is_a_tensile_event(name):
+    """A bond made across a gap of 10 % of r1 + r2 (break strain ~1e-3) fails at once.
+
+    ESyS's rest length is r1 + r2, so the bond starts stretched far past its
+    tensile strength and breaks in the first step, before the first record:
+    the driver must still report one tensile event (it once crashed here, on
+    every campaign packing with such gaps).
+    """
+    cls = _backend_class(name)
+    gap = Specimen.from_packing([[0, 0, 0.5], [0, 0, 1.6]], [0.5, 0.5], bonds=[[0, 1]],
+                                name="stretched_pair")
+    res = cls(timeout_s=300).run_static(gap, platen_speed_m_s=1.0, max_strain=0.002,
+                                        record_every=20)
+    assert len(res.events) == 1
+    assert res.events["mode"].iloc[0] == "tensile"
+    assert res.events["bond"].iloc[0] == 0
+    assert res.history["bonds_broken"].iloc[-1] == 1
 
 
 @pytest.mark.parametrize("name", ENGINES)
@@ -141,17 +208,39 @@ def test_esys_and_yade_on_the_same_packing(static_results):
     when measured (the lattice leans on bond shear and bending, where the two
     laws agree only to first order), so it is bounded at 15 % here.
     """
-    if len(static_results) < 2:
+    if not {"esys", "yade"} <= set(static_results):
         pytest.skip("needs both engines")
     esys, yade = static_results["esys"], static_results["yade"]
     assert yade.stiffness_kN == pytest.approx(esys.stiffness_kN, rel=0.15)
     assert yade.peak_force_kN > esys.peak_force_kN
 
 
+def test_issue_targets_on_one_packing(static_results):
+    """108-sphere FCC block, static: Numba vs ESyS within 3 % on K_a and 10 % on F_f,
+    Numba vs YADE within 10 % on K_a; YADE's peak is higher (its moments never break).
+
+    Measured (1 m/s platens): ESyS K_a +0.12 %, F_f -0.40 %; YADE K_a +9.6 %, F_f +74 %.
+    """
+    from shapematters import crossval
+
+    if not {"esys", "yade"} <= set(static_results):
+        pytest.skip("needs both engines")
+    results = list(static_results.values())
+    table = crossval.difference_table(results)
+    assert crossval.check_targets(table) == []
+    rows = table.set_index("backend")
+    assert abs(rows.loc["esys", "stiffness_rel_diff"]) <= 0.03
+    assert abs(rows.loc["esys", "peak_force_rel_diff"]) <= 0.10
+    assert abs(rows.loc["yade", "stiffness_rel_diff"]) <= 0.10
+    assert rows.loc["yade", "peak_force_rel_diff"] > 0
+    assert len({r.provenance["packing_sha256"] for r in results}) == 1
+
+
 @pytest.mark.parametrize("name", ENGINES)
-def test_dynamic_run_starts_with_the_ball_energy(name, fcc):
+def test_dynamic_run_starts_with_the_ball_energy(name):
     cls = _backend_class(name)
-    res = cls(timeout_s=600).run_dynamic(fcc, record_every=20, max_duration_s=3e-5)
+    # 20 us: the ball (3.13 m/s) closes in by 63 um on the 32-sphere block, bonds loaded
+    res = cls(timeout_s=600).run_dynamic(fcc_block(2), record_every=20, max_duration_s=2e-5)
     from shapematters.backends.scenes import DynamicScene
 
     scene = DynamicScene()

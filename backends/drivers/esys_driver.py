@@ -212,8 +212,11 @@ class BondTracker:
 
     def _events(self, newly, time_s):
         """Classify the bonds that broke since the last record from their last state."""
-        rows, energies, positions = self._parse(self.previous)
-        state = {int(r): n for n, r in enumerate(rows)}
+        if self.previous is None:  # broke within the first record interval: no state yet
+            state = {}
+        else:
+            rows, energies, positions = self._parse(self.previous)
+            state = {int(r): n for n, r in enumerate(rows)}
         for k in newly:
             k = int(k)
             i, j = self.bonds[k]
@@ -228,7 +231,8 @@ class BondTracker:
                 tau = np.sqrt(2 * ks * e_s) / fs_max + np.sqrt(2 * kt * e_t) / mt_max
                 tensile = bool(sigma >= tau)
                 mid = 0.5 * (p1 + p2)
-            else:  # broke before its first record
+            else:  # broke before its first record: a bond stretched from the start (a gap
+                # wider than the break strain under rest length r_i + r_j) fails in tension
                 tensile = True
                 mid = 0.5 * (self.positions[i] + self.positions[j])
             self.events["time_s"].append(time_s)
