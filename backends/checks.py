@@ -3,7 +3,7 @@
 >>> from shapematters import backends
 >>> backends.check_backend(backends.get("numba"))        # raises AssertionError on a failure
 
-Each check is a plain function ``check_xxx(backend, specimen)`` that tests
+Each check is a plain function ``check_xxx(backend, specimen, runs=None)`` that tests
 behaviour seen through the protocol, never internals: results carry every
 history column with its unit, the outputs are finite, positive and mutually
 consistent (sigma_f = F_f / h0^2, E = K_a / h0^2), the same seed gives the same
@@ -16,6 +16,17 @@ platens have the stiffness of their three springs in series.
 :func:`backend_checks` yields ``(name, check)`` pairs for ``pytest.mark.parametrize``;
 :func:`check_backend` runs them all.  They run on :func:`tiny_specimen`, a few
 hundred particles, so external adapters can pass them in CI too.
+
+Runs are shared between checks through a :class:`RunCache` (one per
+:func:`check_backend` call; pass the same one to every check when calling them
+one by one): an external engine pays a subprocess start-up per run, and six
+of the checks read the same static run.  No check loses its teeth: the
+determinism check compares the shared run with a *fresh* one, and every run
+made through the cache is checked for mutation of the specimen (packing
+arrays copied before, compared after), which is what
+:func:`check_specimen_not_mutated` asserts.  A whole :func:`check_backend`
+makes four runs: the shared static run, its fresh repeat, one dynamic run
+and the two-particle run.
 """
 
 from __future__ import annotations
@@ -31,11 +42,21 @@ from shapematters.backends.scenes import DynamicScene, StaticScene
 from shapematters.backends.specimen import Specimen
 from shapematters.errors import InputError, ShapemattersError
 
-#: Scenes of the quick suite: faster loading, coarse records, short impacts.
+#: Quick scenes for engine tests: faster loading, coarse records, short impacts.
 QUICK_STATIC = StaticScene(platen_speed_m_s=0.2, record_every=20)
 QUICK_DYNAMIC = DynamicScene(max_duration_s=2.0e-4, record_every=20)
+#: Scenes of the contract checks, which test the protocol, not the physics: platens at
+#: 1 m/s (on the 5 mm contract disk the peak comes after 4 600 (Numba) to 9 300 (YADE)
+#: steps, bonds broken) and a 50 us impact (the ball has loaded the disk to
+#: its peak force and broken bonds by then); ~100-200 history rows either way.
+CONTRACT_STATIC = StaticScene(platen_speed_m_s=1.0, record_every=50)
+CONTRACT_DYNAMIC = DynamicScene(max_duration_s=5.0e-5, record_every=20)
 #: Relative tolerance of the two-particle stiffness check (quasi-static dynamics, damping).
 ELASTIC_TOLERANCE = 0.02
+#: Scene overrides of the two-particle check: 0.1 m/s with a short ramp to 0.4 % strain
+#: (~2000 steps); the engines' own tests measured their inertial lag here at < 3e-5.
+TWO_PARTICLE_OPTIONS = {"platen_speed_m_s": 0.1, "max_strain": 0.004, "record_every": 20,
+                        "ramp_time_fraction": 0.02}
 
 
 def tiny_specimen(radius_mm: float = 0.5, diameter_mm: float = 8.0,
@@ -66,11 +87,62 @@ def two_particle_specimen(radius_mm: float = 0.5) -> Specimen:
     return Specimen.from_packing(centres, np.full(2, radius_mm), name="two_particles")
 
 
-# ----------------------------------------------------------------------------- helpers
+# ----------------------------------------------------------------------------- run sharing
+#: Seed of the shared static run; a backend whose own seed is this one gets the next.
+CHECK_SEED = 3
+
+
+def _check_seed(backend) -> int:
+    """A seed different from the backend's default, so provenance shows the run's own seed."""
+    return CHECK_SEED if getattr(backend, "seed", None) != CHECK_SEED else CHECK_SEED + 1
+
+
 def _run(backend, mode: str, specimen: Specimen, **options) -> Result:
-    scene = QUICK_STATIC if mode == "static" else QUICK_DYNAMIC
+    scene = CONTRACT_STATIC if mode == "static" else CONTRACT_DYNAMIC
     run = backend.run_static if mode == "static" else backend.run_dynamic
     return run(specimen, scene=scene, **options)
+
+
+class RunCache:
+    """Results of the contract scenes, shared between the checks of one backend.
+
+    ``get(backend, mode, specimen, **options)`` returns the stored result for
+    the key (backend object, mode, specimen fingerprint, options) or makes the
+    run; ``fresh=True`` always makes a new run (and does not store it).  Every
+    run made here is recorded in :attr:`log` with ``mutated``: the packing
+    arrays and h0 are copied before the run and compared after it.
+    """
+
+    def __init__(self) -> None:
+        self._results: dict[tuple, Result] = {}
+        #: One entry per run made: {"mode", "specimen", "options", "mutated": str or ""}.
+        self.log: list[dict] = []
+
+    def get(self, backend, mode: str, specimen: Specimen, fresh: bool = False,
+            **options) -> Result:
+        key = (id(backend), mode, specimen.name, specimen.fingerprint(),
+               tuple(sorted(options.items())))
+        if not fresh and key in self._results:
+            return self._results[key]
+        before = copy.deepcopy((specimen.centres_m, specimen.radii_m, specimen.bonds))
+        h0_before = specimen.h0_mm
+        result = _run(backend, mode, specimen, **options)
+        changed = [label for label, old, new in zip(
+            ("centres_m", "radii_m", "bonds"), before,
+            (specimen.centres_m, specimen.radii_m, specimen.bonds), strict=True)
+            if not np.array_equal(old, new)]
+        if specimen.h0_mm != h0_before:
+            changed.append("h0_mm")
+        self.log.append({"mode": mode, "specimen": specimen.name, "options": dict(options),
+                         "mutated": ", ".join(changed)})
+        if not fresh:
+            self._results[key] = result
+        return result
+
+
+def _shared_static(backend, specimen, runs: RunCache | None) -> Result:
+    """The static run most checks read (seed :func:`_check_seed`)."""
+    return (runs or RunCache()).get(backend, "static", specimen, seed=_check_seed(backend))
 
 
 def _one_line(err: Exception) -> None:
@@ -79,7 +151,7 @@ def _one_line(err: Exception) -> None:
 
 
 # ----------------------------------------------------------------------------- checks
-def check_identity(backend, specimen) -> None:
+def check_identity(backend, specimen, runs=None) -> None:
     """name and version are non-empty strings; implemented_modes is a subset of static/dynamic."""
     assert isinstance(backend.name, str) and backend.name, "backend.name must be a non-empty str"
     assert isinstance(backend.version, str) and backend.version, \
@@ -88,8 +160,11 @@ def check_identity(backend, specimen) -> None:
     assert modes and set(modes) <= {"static", "dynamic"}, f"bad implemented_modes {modes!r}"
 
 
-def _check_result(backend, specimen, mode) -> None:
-    result = _run(backend, mode, specimen)
+def _check_result(backend, specimen, mode, runs) -> None:
+    if mode == "static":
+        result = _shared_static(backend, specimen, runs)
+    else:
+        result = (runs or RunCache()).get(backend, "dynamic", specimen)
     assert isinstance(result, Result), f"{mode} run must return a Result"
     assert result.mode == mode and result.backend == backend.name
     assert result.specimen == specimen.name
@@ -124,42 +199,49 @@ def _check_result(backend, specimen, mode) -> None:
         assert np.shape(strains) == (specimen.n_bonds,), f"snapshot {label} must hold every bond"
 
 
-def check_static_result(backend, specimen) -> None:
+def check_static_result(backend, specimen, runs=None) -> None:
     """A static run returns a complete, consistent Result."""
     if "static" in backend.implemented_modes:
-        _check_result(backend, specimen, "static")
+        _check_result(backend, specimen, "static", runs)
 
 
-def check_dynamic_result(backend, specimen) -> None:
+def check_dynamic_result(backend, specimen, runs=None) -> None:
     """A dynamic (SILC) run returns a complete, consistent Result."""
     if "dynamic" in backend.implemented_modes:
-        _check_result(backend, specimen, "dynamic")
+        _check_result(backend, specimen, "dynamic", runs)
 
 
-def check_determinism(backend, specimen) -> None:
-    """Same specimen, options and seed: identical outputs, histories and events."""
+def check_determinism(backend, specimen, runs=None) -> None:
+    """Same specimen, options and seed: identical outputs, histories and events.
+
+    The shared static run is compared with a fresh run of the same key.
+    """
     import pandas.testing as pdt
 
-    first = _run(backend, "static", specimen, seed=3)
-    second = _run(backend, "static", specimen, seed=3)
+    runs = runs or RunCache()
+    first = _shared_static(backend, specimen, runs)
+    second = runs.get(backend, "static", specimen, fresh=True, seed=_check_seed(backend))
     assert first.outputs() == second.outputs(), "same seed must give identical outputs"
     pdt.assert_frame_equal(first.history, second.history)
     pdt.assert_frame_equal(first.events, second.events)
 
 
-def check_specimen_not_mutated(backend, specimen) -> None:
-    """A run leaves the specimen's packing untouched."""
-    before = copy.deepcopy((specimen.centres_m, specimen.radii_m, specimen.bonds, specimen.h0_mm))
-    fingerprint = specimen.fingerprint()
-    _run(backend, "static", specimen)
-    assert specimen.fingerprint() == fingerprint, "the run changed the specimen's packing"
-    np.testing.assert_array_equal(specimen.centres_m, before[0])
-    np.testing.assert_array_equal(specimen.radii_m, before[1])
-    np.testing.assert_array_equal(specimen.bonds, before[2])
-    assert specimen.h0_mm == before[3]
+def check_specimen_not_mutated(backend, specimen, runs=None) -> None:
+    """No run leaves a trace on the specimen's packing (centres, radii, bonds, h0).
+
+    Every run the checks made through ``runs`` was watched (see
+    :class:`RunCache`); with none made yet, the shared static run is made here.
+    """
+    runs = runs or RunCache()
+    if not runs.log:
+        _shared_static(backend, specimen, runs)
+    assert runs.log, "no run was made to watch"
+    for entry in runs.log:
+        assert not entry["mutated"], \
+            f"the {entry['mode']} run of {entry['specimen']!r} changed its {entry['mutated']}"
 
 
-def check_bad_option_refused(backend, specimen) -> None:
+def check_bad_option_refused(backend, specimen, runs=None) -> None:
     """An unknown option is refused with a one-line InputError naming it."""
     try:
         backend.run_static(specimen, not_an_option=1.0)
@@ -177,13 +259,13 @@ def check_bad_option_refused(backend, specimen) -> None:
         raise AssertionError("a negative platen speed must raise InputError")
 
 
-def check_nan_packing_refused(backend, specimen) -> None:
+def check_nan_packing_refused(backend, specimen, runs=None) -> None:
     """A packing with a NaN centre is refused with a one-line error before any work."""
     broken = copy.copy(specimen)
     broken.centres_m = specimen.centres_m.copy()
     broken.centres_m[0, 0] = np.nan
     try:
-        backend.run_static(broken, scene=QUICK_STATIC)
+        backend.run_static(broken, scene=CONTRACT_STATIC)
     except ShapemattersError as err:
         _one_line(err)
         assert "nan" in str(err).lower(), f"the message must say NaN: {err}"
@@ -191,15 +273,16 @@ def check_nan_packing_refused(backend, specimen) -> None:
         raise AssertionError("a NaN packing must be refused")
 
 
-def check_provenance(backend, specimen) -> None:
+def check_provenance(backend, specimen, runs=None) -> None:
     """Provenance names backend, version, parameters, seed, steps, dt, counts and wall time."""
-    result = _run(backend, "static", specimen, seed=7)
+    result = _shared_static(backend, specimen, runs)
+    seed = _check_seed(backend)  # not the backend's default: the run's own seed is recorded
     prov = result.provenance
     for key in ("backend", "version", "seed", "steps", "dt_s", "n_particles", "n_bonds",
                 "wall_time_s"):
         assert key in prov, f"provenance lacks {key!r}"
     assert prov["backend"] == backend.name and prov["version"] == backend.version
-    assert int(prov["seed"]) == 7, "provenance must record the seed of the run"
+    assert int(prov["seed"]) == seed, "provenance must record the seed of the run"
     assert int(prov["n_particles"]) == specimen.n_particles
     assert int(prov["n_bonds"]) == specimen.n_bonds
     assert int(prov["steps"]) > 0 and float(prov["dt_s"]) > 0 and float(prov["wall_time_s"]) >= 0
@@ -210,7 +293,7 @@ def check_provenance(backend, specimen) -> None:
         "provenance must record the material parameters"
 
 
-def check_two_particle_elastic(backend, specimen=None) -> None:
+def check_two_particle_elastic(backend, specimen=None, runs=None) -> None:
     """BrittleBeam backends: two bonded spheres between platens are three springs in series.
 
     Wall, bond, wall: ``1/K = 2/k_w + 1/Kr`` with ``Kr = pi E R^2 / L``
@@ -229,8 +312,7 @@ def check_two_particle_elastic(backend, specimen=None) -> None:
     kw = material.wall_stiffness_factor * math.pi * material.bond_youngs_modulus_Pa * r / 2.0
     k_series = 1.0 / (2.0 / kw + 1.0 / kr)
     expected_kN = k_series * two.h0_mm * 1e-3 / 1e3  # N/m * mm -> kN per unit strain
-    scene = StaticScene(platen_speed_m_s=0.05, max_strain=0.01, record_every=20)
-    result = backend.run_static(two, scene=scene)
+    result = (runs or RunCache()).get(backend, "static", two, **TWO_PARTICLE_OPTIONS)
     assert math.isclose(result.stiffness_kN, expected_kN, rel_tol=ELASTIC_TOLERANCE), \
         f"two-particle stiffness {result.stiffness_kN:.6g} kN, expected {expected_kN:.6g} kN"
     assert len(result.events) == 0, "pure compression must not break a BrittleBeam bond"
@@ -249,17 +331,20 @@ def backend_checks(backend=None) -> Iterator[tuple[str, Callable]]:
         yield check.__name__, check
 
 
-def check_backend(backend, specimen: Specimen | None = None, quick: bool = True) -> dict:
+def check_backend(backend, specimen: Specimen | None = None, quick: bool = True,
+                  runs: RunCache | None = None) -> dict:
     """Run every check on ``backend``; returns {check name: "passed"}, raises on the first failure.
 
     ``specimen`` defaults to :func:`tiny_specimen`.  ``quick`` is accepted for
-    forward compatibility: the suite always runs its quick scenes.
+    forward compatibility: the suite always runs its quick scenes.  The checks
+    share runs through ``runs`` (a new :class:`RunCache` by default).
     """
     specimen = specimen or tiny_specimen()
+    runs = RunCache() if runs is None else runs
     report = {}
     for name, check in backend_checks(backend):
         try:
-            check(backend, specimen)
+            check(backend, specimen, runs=runs)
         except AssertionError as err:
             raise AssertionError(f"{type(backend).__name__} failed {name}: {err}") from err
         report[name] = "passed"

@@ -64,6 +64,11 @@ OPENMPI_ENV = {
     # Docker's default seccomp profile forbids the cross-memory-attach system
     # calls Open MPI's shared-memory transport uses for large messages.
     "OMPI_MCA_btl_vader_single_copy_mechanism": "none",
+    # The driver calls the engine every step (move a wall, one step, read a force): MPI
+    # messages of a few bytes.  Busy-polling ranks then fight for the cores; yielding
+    # when idle made a 532-particle ESyS step 1.75x faster on the shared 2-core machine
+    # (4.2 vs 7.3 ms per step, load 9).
+    "OMPI_MCA_mpi_yield_when_idle": "1",
 }
 
 
