@@ -92,16 +92,43 @@ def check_available(backend_names: Sequence[str]) -> None:
             raise EngineNotInstalled(f"backend {name!r} is not usable: {reason}")
 
 
+#: Backend options that change how a run is launched, never its numbers (left out of run keys).
+LAUNCH_OPTIONS = ("timeout_s", "workdir", "keep_workdir", "threads")
+
+
+def run_key(specimen, mode: str, backend, scene_options: dict, options: dict) -> str:
+    """sha256 naming one run: packing, mode, backend and version, material, scene, options.
+
+    Two runs with the same key give the same numbers (every engine is
+    deterministic for a given packing), so a stored run with that key is reused.
+    """
+    import hashlib
+    import json
+
+    record = {"packing": specimen.fingerprint(), "h0_mm": specimen.h0_mm, "mode": mode,
+              "backend": backend.name, "version": backend.version,
+              "material": backend.material.as_dict(), "scene": scene_options,
+              "options": {k: v for k, v in options.items() if k not in LAUNCH_OPTIONS}}
+    text = json.dumps(record, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
 def run(specimens: Iterable, backends: Sequence[str] = ("numba", "esys", "yade"),
         modes: Sequence[str] = ("static", "dynamic"), backend_options: dict | None = None,
-        scene_options: dict | None = None, show_progress: bool | None = None) -> list:
+        scene_options: dict | None = None, show_progress: bool | None = None,
+        run_dir: str | os.PathLike | None = None) -> list:
     """Run every backend on every specimen and mode; the same packing for all engines.
 
     ``backend_options`` maps a backend name to keyword arguments of its
     constructor; ``scene_options`` maps a mode to scene overrides (e.g.
-    ``{"static": {"platen_speed_m_s": 0.1}}``).
+    ``{"static": {"platen_speed_m_s": 0.1}}``).  With ``run_dir``, each result
+    is stored there as a run file ``SPECIMEN-MODE-BACKEND-KEY.nc`` (KEY from
+    :func:`run_key`) as soon as it is done, and a stored run with the same key
+    is read instead of rerun: an interrupted cross-validation resumes, and
+    engines or specimens can be added one invocation at a time.
     """
     from shapematters import backends as registry
+    from shapematters.cube import read_run, write_run
     from shapematters.progress import progress
 
     specimens = list(specimens)
@@ -114,13 +141,26 @@ def run(specimens: Iterable, backends: Sequence[str] = ("numba", "esys", "yade")
                for name in backends}
     jobs = [(s, m, b) for s in specimens for m in modes for b in backends]
     results = []
+    folder = Path(run_dir) if run_dir is not None else None
     for specimen, mode, name in progress(jobs, desc="crossval", total=len(jobs),
                                          enabled=show_progress):
         fingerprint = specimen.fingerprint()
-        result = engines[name].run(specimen, mode, **(scene_options or {}).get(mode, {}))
+        overrides = (scene_options or {}).get(mode, {})
+        stored = None
+        if folder is not None:
+            key = run_key(specimen, mode, engines[name], overrides,
+                          (backend_options or {}).get(name, {}))
+            stored = folder / f"{specimen.name}-{mode}-{name}-{key[:16]}.nc"
+            if stored.exists():
+                results.append(read_run(stored))
+                continue
+        result = engines[name].run(specimen, mode, **overrides)
         if specimen.fingerprint() != fingerprint:  # pragma: no cover - a backend bug
             raise RuntimeError(f"backend {name!r} modified specimen {specimen.name!r}")
         result.provenance.setdefault("packing_sha256", fingerprint)
+        if stored is not None:
+            folder.mkdir(parents=True, exist_ok=True)
+            write_run(stored, result, specimen)
         results.append(result)
     return results
 

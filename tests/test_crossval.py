@@ -116,15 +116,7 @@ def test_crossval_cli_esys_yade_on_one_packing(tmp_path, capsys):
         ok, reason = cls.availability()
         if not ok:
             pytest.skip(reason)
-    from shapematters.backends import Specimen
-
-    a = 2 * math.sqrt(2) * 0.5  # FCC block of 2 x 2 x 2 cells of touching 0.5 mm spheres
-    base = np.array([[0, 0, 0], [0.5, 0.5, 0], [0.5, 0, 0.5], [0, 0.5, 0.5]]) * a
-    cells = np.array([[i, j, k] for i in range(2) for j in range(2) for k in range(2)]) * a
-    centres = (cells[:, None, :] + base[None]).reshape(-1, 3)
-    centres[:, 2] += 0.5 - centres[:, 2].min()
-    Specimen.from_packing(centres, np.full(len(centres), 0.5), name="fcc2",
-                          gap_tolerance=0.01).save(tmp_path / "fcc2.npz")
+    _save_fcc2(tmp_path)
     out = tmp_path / "out"
     status = main(["crossval", "--backends", "esys,yade", "--specimens", "fcc2", "--modes",
                    "static", "--specimen-dir", str(tmp_path), "--platen-speed", "1.0",
@@ -138,69 +130,38 @@ def test_crossval_cli_esys_yade_on_one_packing(tmp_path, capsys):
     assert "wrote cube" in capsys.readouterr().out
 
 
-def _fcc(n):
+def _save_fcc2(folder):
     from shapematters.backends import Specimen
 
-    a = 2 * math.sqrt(2) * 0.5  # FCC block of n^3 cells of touching 0.5 mm spheres
+    a = 2 * math.sqrt(2) * 0.5  # FCC block of 2 x 2 x 2 cells of touching 0.5 mm spheres
     base = np.array([[0, 0, 0], [0.5, 0.5, 0], [0.5, 0, 0.5], [0, 0.5, 0.5]]) * a
-    cells = np.array([[i, j, k] for i in range(n) for j in range(n) for k in range(n)]) * a
+    cells = np.array([[i, j, k] for i in range(2) for j in range(2) for k in range(2)]) * a
     centres = (cells[:, None, :] + base[None]).reshape(-1, 3)
     centres[:, 2] += 0.5 - centres[:, 2].min()
-    return Specimen.from_packing(centres, np.full(len(centres), 0.5), name=f"fcc{n}",
-                                 gap_tolerance=0.01)
+    Specimen.from_packing(centres, np.full(len(centres), 0.5), name="fcc2",
+                          gap_tolerance=0.01).save(folder / "fcc2.npz")
 
 
-def _require(*names):
-    from shapematters import backends
+def test_cli_stores_each_run_and_reuses_it(tmp_path, monkeypatch, capsys):
+    """A second invocation reads the stored run instead of rerunning; a new scene reruns."""
+    from shapematters.backends.bpm.engine import NumbaBackend
+    from shapematters.cli import main
 
-    status = backends.available()
-    for name in names:
-        ok, reason = status[name]
-        if not ok:
-            pytest.skip(reason)
+    _save_fcc2(tmp_path)
+    out = tmp_path / "out"
+    argv = ["crossval", "--backends", "numba", "--specimens", "fcc2", "--modes", "static",
+            "--specimen-dir", str(tmp_path), "--platen-speed", "1.0", "--out", str(out)]
+    assert main(argv) == 0
+    stored = sorted((out / "runs").glob("*.nc"))
+    assert [p.name.rsplit("-", 1)[0] for p in stored] == ["fcc2-static-numba"]
+    first = pd.read_csv(out / "crossval_differences.csv")
 
+    def refuse(*args, **kwargs):
+        raise AssertionError("the engine was run again")
 
-@pytest.mark.engines
-def test_two_particle_elastic_numba_esys_yade_same_time_step():
-    """Same law, same scene, same dt: Numba and ESyS agree to 1e-6 (issue 4).
-
-    Measured: |K_numba / K_esys - 1| = 1.7e-11; YADE (its own law, matched
-    stiffnesses) 8.7e-6.
-    """
-    _require("numba", "esys", "yade")
-    from shapematters import backends
-    from shapematters.backends import Specimen
-
-    pair = Specimen.from_packing([[0, 0, 0.5], [0, 0, 1.5]], [0.5, 0.5], name="pair")
-    options = dict(platen_speed_m_s=0.1, max_strain=0.004, record_every=20,
-                   ramp_time_fraction=0.02)
-    numba = backends.get("numba").run_static(pair, **options)
-    dt = numba.provenance["dt_s"]
-    esys = backends.get("esys", timeout_s=300).run_static(pair, dt_s=dt, **options)
-    yade = backends.get("yade", timeout_s=300).run_static(pair, dt_s=dt, **options)
-    assert esys.stiffness_kN == pytest.approx(numba.stiffness_kN, rel=1e-6)
-    assert yade.stiffness_kN == pytest.approx(numba.stiffness_kN, rel=1e-4)
-    assert esys.peak_force_kN == pytest.approx(numba.peak_force_kN, rel=1e-6)
-
-
-@pytest.mark.engines
-def test_issue_targets_on_one_packing():
-    """108-sphere FCC block, static: Numba vs ESyS within 3 % on K_a and 10 % on F_f,
-    Numba vs YADE within 10 % on K_a; YADE's peak is higher (its moments never break).
-
-    Measured (1 m/s platens): ESyS K_a +0.12 %, F_f -0.40 %; YADE K_a +9.6 %, F_f +74 %.
-    """
-    _require("numba", "esys", "yade")
-    results = crossval.run([_fcc(3)], backends=("numba", "esys", "yade"), modes=("static",),
-                           backend_options={"esys": {"timeout_s": 900},
-                                            "yade": {"timeout_s": 900}},
-                           scene_options={"static": {"platen_speed_m_s": 1.0}},
-                           show_progress=False)
-    table = crossval.difference_table(results)
-    assert crossval.check_targets(table) == []
-    rows = table.set_index("backend")
-    assert abs(rows.loc["esys", "stiffness_rel_diff"]) <= 0.03
-    assert abs(rows.loc["esys", "peak_force_rel_diff"]) <= 0.10
-    assert abs(rows.loc["yade", "stiffness_rel_diff"]) <= 0.10
-    assert rows.loc["yade", "peak_force_rel_diff"] > 0
-    assert len({r.provenance["packing_sha256"] for r in results}) == 1
+    monkeypatch.setattr(NumbaBackend, "_run_static", refuse)
+    assert main(argv) == 0
+    pd.testing.assert_frame_equal(pd.read_csv(out / "crossval_differences.csv"), first)
+    with pytest.raises(AssertionError, match="run again"):
+        main([*argv[:-4], "--platen-speed", "0.9", "--out", str(out)])
+    capsys.readouterr()

@@ -17,6 +17,11 @@ in every requested mode with the same scene and material, and write to OUT:
                               issue-4 agreement targets (numba vs esys: 3 % K_a,
                               10 % F_f; numba vs yade: 10 % K_a)
   crossval.png                the force-strain curves overlaid
+  runs/                       one run file per (specimen, mode, engine), written as
+                              soon as the run ends; rerunning the command reuses
+                              every stored run with the same packing, engine,
+                              version, material and scene (an interrupted
+                              cross-validation resumes where it stopped)
 
 Specimens are read from --specimen-dir: NAME.npz (a saved Specimen) as it is,
 else NAME.stl/.ply/.obj/.off packed with --particles-across.  A missing engine
@@ -58,6 +63,9 @@ def register(subparsers):
                         help="dynamic run length cap in s (default: the scene's)")
     parser.add_argument("--timeout", type=float, default=None, metavar="S",
                         help="wall-clock limit of one external engine run in s")
+    parser.add_argument("--threads", type=int, default=1, metavar="N",
+                        help="threads of each engine run (numba, yade; default 1: the "
+                        "comparison is of numbers, and results do not depend on it)")
     parser.add_argument("--out", default="crossval", metavar="DIR",
                         help="output directory (default: ./crossval)")
     parser.set_defaults(func=run)
@@ -79,11 +87,18 @@ def run(args) -> int:
         scene_options["static"]["platen_speed_m_s"] = args.platen_speed
     if args.max_duration is not None:
         scene_options["dynamic"]["max_duration_s"] = args.max_duration
-    backend_options = {}
+    if args.threads < 1:
+        raise InputError(f"--threads must be >= 1, got {args.threads}")
+    backend_options = {"numba": {"threads": args.threads}, "yade": {"threads": args.threads},
+                       "esys": {}}
     if args.timeout is not None:
-        backend_options = {name: {"timeout_s": args.timeout} for name in ("esys", "yade")}
+        for name in ("esys", "yade"):
+            backend_options[name]["timeout_s"] = args.timeout
+    from pathlib import Path
+
     results = crossval.run(specimens, backends=args.backends, modes=args.modes,
-                           backend_options=backend_options, scene_options=scene_options)
+                           backend_options=backend_options, scene_options=scene_options,
+                           run_dir=Path(args.out) / "runs")
     paths = crossval.write_outputs(results, args.out)
     table = crossval.difference_table(results)
     columns = ["specimen", "mode", "backend", "peak_force_kN", "stiffness_kN",
