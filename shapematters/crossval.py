@@ -116,12 +116,17 @@ def run_key(specimen, mode: str, backend, scene_options: dict, options: dict) ->
 def run(specimens: Iterable, backends: Sequence[str] = ("numba", "esys", "yade"),
         modes: Sequence[str] = ("static", "dynamic"), backend_options: dict | None = None,
         scene_options: dict | None = None, show_progress: bool | None = None,
-        run_dir: str | os.PathLike | None = None) -> list:
+        run_dir: str | os.PathLike | None = None, same_time_step: bool = True) -> list:
     """Run every backend on every specimen and mode; the same packing for all engines.
 
     ``backend_options`` maps a backend name to keyword arguments of its
     constructor; ``scene_options`` maps a mode to scene overrides (e.g.
-    ``{"static": {"platen_speed_m_s": 0.1}}``).  With ``run_dir``, each result
+    ``{"static": {"platen_speed_m_s": 0.1}}``).  With ``same_time_step`` (the
+    default) every engine steps with the time step of the reference run (the
+    first backend's) of the same specimen and mode, so the time step is not one
+    of the differences; each engine still checks it against its own critical
+    time step, and one that refuses it runs with its own (``provenance
+    ["time_step"]`` says which).  With ``run_dir``, each result
     is stored there as a run file ``SPECIMEN-MODE-BACKEND-KEY.nc`` (KEY from
     :func:`run_key`) as soon as it is done, and a stored run with the same key
     is read instead of rerun: an interrupted cross-validation resumes, and
@@ -129,6 +134,7 @@ def run(specimens: Iterable, backends: Sequence[str] = ("numba", "esys", "yade")
     """
     from shapematters import backends as registry
     from shapematters.cube import read_run, write_run
+    from shapematters.errors import SetupError
     from shapematters.progress import progress
 
     specimens = list(specimens)
@@ -142,10 +148,17 @@ def run(specimens: Iterable, backends: Sequence[str] = ("numba", "esys", "yade")
     jobs = [(s, m, b) for s in specimens for m in modes for b in backends]
     results = []
     folder = Path(run_dir) if run_dir is not None else None
+    reference = backends[0]
+    done = {}
     for specimen, mode, name in progress(jobs, desc="crossval", total=len(jobs),
                                          enabled=show_progress):
         fingerprint = specimen.fingerprint()
-        overrides = (scene_options or {}).get(mode, {})
+        overrides = dict((scene_options or {}).get(mode, {}))
+        time_step = "given" if "dt_s" in overrides else "own"
+        ref = done.get((specimen.name, mode, reference))
+        if same_time_step and name != reference and "dt_s" not in overrides and ref:
+            overrides["dt_s"] = float(ref.provenance["dt_s"])
+            time_step = f"reference ({reference})"
         stored = None
         if folder is not None:
             key = run_key(specimen, mode, engines[name], overrides,
@@ -153,8 +166,17 @@ def run(specimens: Iterable, backends: Sequence[str] = ("numba", "esys", "yade")
             stored = folder / f"{specimen.name}-{mode}-{name}-{key[:16]}.nc"
             if stored.exists():
                 results.append(read_run(stored))
+                done[(specimen.name, mode, name)] = results[-1]
                 continue
-        result = engines[name].run(specimen, mode, **overrides)
+        try:
+            result = engines[name].run(specimen, mode, **overrides)
+        except SetupError:  # refused before any work: above this engine's critical dt
+            if not time_step.startswith("reference"):
+                raise
+            overrides.pop("dt_s")
+            time_step = f"own ({reference}'s is above this engine's critical time step)"
+            result = engines[name].run(specimen, mode, **overrides)
+        result.provenance["time_step"] = time_step
         if specimen.fingerprint() != fingerprint:  # pragma: no cover - a backend bug
             raise RuntimeError(f"backend {name!r} modified specimen {specimen.name!r}")
         result.provenance.setdefault("packing_sha256", fingerprint)
@@ -162,6 +184,7 @@ def run(specimens: Iterable, backends: Sequence[str] = ("numba", "esys", "yade")
             folder.mkdir(parents=True, exist_ok=True)
             write_run(stored, result, specimen)
         results.append(result)
+        done[(specimen.name, mode, name)] = result
     return results
 
 
@@ -208,7 +231,8 @@ def difference_table(results: Sequence, reference: str | None = None):
                "peak_force_kN": r.peak_force_kN, "stiffness_kN": r.stiffness_kN,
                "strength_MPa": r.strength_MPa, "modulus_GPa": r.modulus_GPa,
                "bonds_broken": len(r.events), "steps": r.provenance.get("steps"),
-               "dt_s": r.provenance.get("dt_s"), "wall_time_s": r.provenance.get("wall_time_s"),
+               "dt_s": r.provenance.get("dt_s"), "time_step": r.provenance.get("time_step", ""),
+               "wall_time_s": r.provenance.get("wall_time_s"),
                "peak_force_rel_diff": np.nan, "stiffness_rel_diff": np.nan,
                "curve_l2_rel": np.nan, "target": "", "within_target": ""}
         if ref is not None:

@@ -106,8 +106,8 @@ def test_missing_specimen_names_the_files_looked_for(tmp_path):
 
 
 @pytest.mark.engines
-def test_crossval_cli_esys_yade_on_one_packing(tmp_path, capsys):
-    """End to end: the same saved packing through ESyS and YADE, static, outputs written."""
+def test_crossval_cli_numba_esys_yade_on_one_packing(tmp_path, capsys):
+    """End to end: the same saved packing through all three engines, static, outputs written."""
     from shapematters.backends.esys import EsysBackend
     from shapematters.backends.yade import YadeBackend
     from shapematters.cli import main
@@ -118,14 +118,19 @@ def test_crossval_cli_esys_yade_on_one_packing(tmp_path, capsys):
             pytest.skip(reason)
     _save_fcc2(tmp_path)
     out = tmp_path / "out"
-    status = main(["crossval", "--backends", "esys,yade", "--specimens", "fcc2", "--modes",
-                   "static", "--specimen-dir", str(tmp_path), "--platen-speed", "1.0",
-                   "--out", str(out)])
+    status = main(["crossval", "--backends", "numba,esys,yade", "--specimens", "fcc2",
+                   "--modes", "static", "--specimen-dir", str(tmp_path), "--platen-speed",
+                   "2.0", "--out", str(out)])
     assert status == 0
     table = pd.read_csv(out / "crossval_differences.csv").set_index("backend")
-    assert table.loc["esys", "peak_force_rel_diff"] == 0.0  # the reference
-    # YADE's moments never break bonds: its peak is higher (mapping.YADE_DIFFERENCES)
-    assert table.loc["yade", "peak_force_rel_diff"] > 0
+    assert table.loc["numba", "peak_force_rel_diff"] == 0.0  # the reference
+    # every engine steps with the reference's time step, not its own (the adapters'
+    # critical-time-step estimate is more cautious than the Numba engine's)
+    assert table.loc["esys", "time_step"] == table.loc["yade", "time_step"] == "reference (numba)"
+    assert table.loc["esys", "dt_s"] == table.loc["yade", "dt_s"] == table.loc["numba", "dt_s"]
+    # YADE's moments never break bonds: its peak is higher than ESyS's
+    # (mapping.YADE_DIFFERENCES)
+    assert table.loc["yade", "peak_force_kN"] > table.loc["esys", "peak_force_kN"]
     assert (out / "crossval.png").exists() and (out / "crossval.nc").exists()
     assert "wrote cube" in capsys.readouterr().out
 

@@ -12,7 +12,9 @@ in every requested mode with the same scene and material, and write to OUT:
 
   crossval.nc                 all results (netCDF cube: specimen x mode x backend)
   crossval_differences.csv    F_f, K_a and their relative differences to the
-                              reference engine (the first of --backends), the
+                              reference engine (the first of --backends; every
+                              engine steps with its time step unless
+                              --own-time-steps), the
                               RMS distance of the force-strain curves, and the
                               issue-4 agreement targets (numba vs esys: 3 % K_a,
                               10 % F_f; numba vs yade: 10 % K_a)
@@ -63,6 +65,9 @@ def register(subparsers):
                         help="dynamic run length cap in s (default: the scene's)")
     parser.add_argument("--timeout", type=float, default=None, metavar="S",
                         help="wall-clock limit of one external engine run in s")
+    parser.add_argument("--own-time-steps", action="store_true",
+                        help="let every engine choose its own time step (default: all use "
+                        "the reference engine's, so dt is not one of the differences)")
     parser.add_argument("--threads", type=int, default=1, metavar="N",
                         help="threads of each engine run (numba, yade; default 1: the "
                         "comparison is of numbers, and results do not depend on it)")
@@ -98,7 +103,8 @@ def run(args) -> int:
 
     results = crossval.run(specimens, backends=args.backends, modes=args.modes,
                            backend_options=backend_options, scene_options=scene_options,
-                           run_dir=Path(args.out) / "runs")
+                           run_dir=Path(args.out) / "runs",
+                           same_time_step=not args.own_time_steps)
     paths = crossval.write_outputs(results, args.out)
     table = crossval.difference_table(results)
     columns = ["specimen", "mode", "backend", "peak_force_kN", "stiffness_kN",
