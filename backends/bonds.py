@@ -1,11 +1,26 @@
-"""The bond rule every packing shares: neighbours within a gap tolerance are bonded."""
+"""The bond rule every packing shares: neighbours within a gap tolerance are bonded.
+
+ESyS-Particle's BrittleBeam bond (REFERENCE 4.1) and our engine's default take
+the rest length r_i + r_j, so a bonded pair that does not touch starts
+stressed.  Packings meant for that law therefore bond only pairs that touch:
+GenGeo bonds pairs within 1e-5 (model units) of touching, and our packer
+(version 2, :mod:`shapematters.backends.packing`) closes every bonded gap to
+within :data:`TOUCH_TOLERANCE` and keeps unbonded neighbours at least
+``UNBONDED_CLEARANCE = 1e-4`` (r_i + r_j) apart, so that :func:`touching_pairs`
+and ``find_bonds`` with any tolerance between the two return its bond list.
+"""
 
 from __future__ import annotations
 
 import numpy as np
 
-#: Default gap tolerance, as a fraction of the pair's mean radius.
+#: Default gap tolerance, as a fraction of the pair's mean radius (see the report of
+#: packing version 2: a tight value, GenGeo's rule, is recommended for user packings).
 DEFAULT_GAP_TOLERANCE = 0.05
+#: Two spheres touch when |d - (r_i + r_j)| <= TOUCH_TOLERANCE (r_i + r_j): the bond
+#: pre-strain is then below 1e-6, 3e-4 of the placeholder material's tensile break
+#: strain (3.3e-3) and far below the engine's PrestressWarning level (0.1 of it).
+TOUCH_TOLERANCE = 1e-6
 
 
 def find_bonds(centres: np.ndarray, radii: np.ndarray,
@@ -35,3 +50,13 @@ def find_bonds(centres: np.ndarray, radii: np.ndarray,
     pairs = np.sort(pairs[keep], axis=1)
     order = np.lexsort((pairs[:, 1], pairs[:, 0]))
     return np.ascontiguousarray(pairs[order])
+
+
+def touching_pairs(centres: np.ndarray, radii: np.ndarray) -> np.ndarray:
+    """Pairs with d_ij - (r_i + r_j) <= TOUCH_TOLERANCE (r_i + r_j), as :func:`find_bonds`.
+
+    ``find_bonds(centres, radii, 2 * TOUCH_TOLERANCE)``: touching and
+    overlapping pairs.  On a packing whose pairs touch or keep a clearance (our
+    version 2, GenGeo) these are exactly the pairs that touch.
+    """
+    return find_bonds(centres, radii, 2.0 * TOUCH_TOLERANCE)

@@ -3,8 +3,8 @@
 The packing is the part of a specimen that every backend breaks, so it is made
 once, here, deterministically from a seed.
 
-Algorithm ``"grow-relax"`` (version :data:`PACKING_VERSION`)
--------------------------------------------------------------
+Algorithm ``"grow-relax"`` (version :data:`PACKING_VERSION` = "2")
+-------------------------------------------------------------------
 A radius-expansion packing in the manner of PFC's radius expansion method,
 with geometric (not dynamic) overlap removal:
 
@@ -38,12 +38,36 @@ with geometric (not dynamic) overlap removal:
    Where the relaxation stalls (jammed), the most overlapped particle of each
    stalled neighbourhood is removed (at most 0.3 % per check, every 60
    sweeps) and counted in ``info["dropped"]``.
-6. **Clean-up.**  Particles still violating a tolerance are removed, bonds are
-   made by :func:`shapematters.backends.bonds.find_bonds` (the one gap rule),
-   and only the largest bonded cluster is kept (floating particles are dropped
-   and counted).  Particles are stored in cell order (neighbours close in
-   memory).
-7. **Checks.**  Every centre is tested exactly against the mesh; before
+6. **Clean-up and bond selection.**  Particles still violating a tolerance
+   are removed.  Bonds are selected among neighbours with a gap of at most
+   :data:`MAX_SELECTION_GAP_TOLERANCE` mean radii: the
+   :data:`TARGET_BONDS_PER_PARTICLE` ``n`` pairs of smallest gap (GenGeo-like
+   coordination), and for any particle left with fewer than
+   :data:`MIN_SELECTED_BONDS`, its next smallest gaps.  Only the largest
+   bonded cluster is kept (floating particles are dropped and counted).
+7. **Closing** (new in version 2).  ESyS-Particle's BrittleBeam bond has the
+   rest length r_i + r_j (REFERENCE 4.1), so a bonded pair that does not
+   touch starts stressed (version 1's bonds, within 0.05 mean radii, started
+   stretched up to 7x the tensile break strain).  GenGeo places its
+   particles touching; here the selected gaps are closed by a constrained
+   relaxation, position-based projection (Mueller et al. 2007, *Position
+   based dynamics*) in over-relaxed Gauss-Seidel sweeps (:func:`_close`):
+   every bond is projected onto d_ij = r_i + r_j, every unbonded neighbour
+   onto d_ij >= (1 + :data:`UNBONDED_CLEARANCE`) (r_i + r_j), every sphere
+   into the surface; the centres *and the radii* move (a radius has the same
+   inverse mass as a centre, radii stay in [r_min, r_max]).  Freeing the
+   radii is what makes the closing fast and rarely frustrated: a cluster of k
+   bonded spheres has 4k - 6 degrees of freedom instead of 3k - 6 (five
+   mutually touching spheres exist, five equal ones do not).  The sweeps
+   stop when every relative error is below 1e-9; every 50 sweeps a stall
+   (the largest bond error not halved) marks a frustrated loop and its worst
+   bond is dropped (``info["bonds_dropped_by_closing"]``).  Then the bonds
+   are *exactly* the touching pairs, |d_ij - (r_i + r_j)| <=
+   :data:`~shapematters.backends.bonds.TOUCH_TOLERANCE` (r_i + r_j) = 1e-6:
+   :func:`~shapematters.backends.bonds.touching_pairs` (or ``find_bonds``
+   with any gap tolerance between 2e-6 and 2e-4 mean radii) on the output
+   returns the same list.  Particles are stored in cell order.
+8. **Checks.**  Every centre is tested exactly against the mesh; before
    packing, a :class:`ThinFeatureWarning` is raised when more than
    :data:`THIN_VOLUME_FRACTION` of the body's volume lies in features (plates,
    rods, fins) thinner than ``thin_diameters`` mean particle diameters: local
@@ -57,11 +81,32 @@ Detection*, 5.1.5), found through a uniform grid of triangle bins, with the
 side from angle-weighted pseudonormals (Baerentzen & Aanaes 2005) or, far from
 the surface, from the parity of the crossings of a ray along +z.
 
-Measured (one core of the shared 2-core machine, numba cache warm): the
-D20 x H10 disk at 18 particles across, 16 251 particles, in 10 s (bulk
-porosity 0.385, overall 0.414, 2.84 bonds per particle); at 41.6 across,
-207 211 particles in 2.5 min; a 14 336-face generated rock at 12 across,
-1 779 particles, in 4 s.
+Measured, version 2 (numba cache warm, the shared 2-core machine at load
+average ~10; seed 1 unless stated; max |d - (r_i + r_j)| / (r_i + r_j) over
+bonds; every centre inside (trimesh), no unbonded overlap, no bond dropped
+by the closing, which converged in every case):
+
+=====================  =======  =====  ==========  =======  ========  =========
+specimen               n        bonds  max bond    closing  max gap   max dr/r
+                                / n    error       sweeps   before    (radii)
+=====================  =======  =====  ==========  =======  ========  =========
+disk 12 across          534     2.26   7.5e-10     209      0.050     0.028
+disk 18 across         1910     2.46   1.1e-09     266      0.050     0.054
+rock_004 12 across     1796     2.47   9.2e-10     284      0.050     0.052
+rock_011 12 across      880     2.40   6.3e-10     258      0.050     0.040
+rock_019 12 across      533     2.27   7.8e-10     255      0.050     0.033
+D20 x H10 flat, 18 ac. 16251    2.52   8.7e-10     255      0.050     0.054
+=====================  =======  =====  ==========  =======  ========  =========
+
+("disk" is the library's Brazilian disk, h0 = D = 20 mm; the rocks are the
+specimen library's; the flat disk stands on its face, h0 = 10 mm, seed 0.)
+The gap before closing is in mean radii.  The flat disk packs in 12.3 s
+against version 1's 10.9 s in the same run (1.13x; 9.5-10 s when the
+machine is idle).  Bonds per particle are below the target 2.4 on coarse
+packings because of the surface: there the selection reaches its cap.
+Version 1 (the same relaxation, bonds within 0.05 mean radii, no closing):
+the flat disk at 41.6 across, 207 211 particles in 2.5 min; a 14 336-face
+generated rock at 12 across, 1 779 particles, in 4 s.
 
 Units: the mesh is in mm; the returned packing is in metres.
 """
@@ -77,12 +122,12 @@ from typing import Any
 import numpy as np
 from numba import njit
 
-from shapematters.backends.bonds import DEFAULT_GAP_TOLERANCE, find_bonds
+from shapematters.backends.bonds import TOUCH_TOLERANCE, find_bonds, touching_pairs
 from shapematters.errors import InputError, MeshError
 from shapematters.units import MM
 
 PACKING_ALGORITHM = "grow-relax"
-PACKING_VERSION = "1"
+PACKING_VERSION = "2"
 
 #: r_max / r_min of the uniform radius distribution (GenGeo packings use 2-5).
 DEFAULT_RADIUS_RATIO = 3.0
@@ -91,6 +136,21 @@ DEFAULT_POROSITY = 0.38
 #: Largest allowed overlap r_i + r_j - d_ij, relative to the pair's mean radius,
 #: and largest allowed protrusion through the surface, relative to the radius.
 DEFAULT_OVERLAP_TOLERANCE = 2e-3
+#: Bond selection of packing version 2: after the relaxation the neighbour pairs with the
+#: smallest gaps are bonded, as many as TARGET_BONDS_PER_PARTICLE per particle (GenGeo's
+#: packings of the D20 x H10 disk have 2.3; random dense packings touch 2.2-2.6 neighbours
+#: each), but no pair with a gap above MAX_SELECTION_GAP_TOLERANCE mean radii; then
+#: their gaps are closed.  The gap tolerance this amounts to is in info["gap_tolerance"]
+#: (0.008 on the disk at 18 across and 16 000 particles; coarse packings, with more
+#: particles at the surface, reach the cap: 2.26 bonds per particle on the 530-particle disk).
+TARGET_BONDS_PER_PARTICLE = 2.4
+MAX_SELECTION_GAP_TOLERANCE = 0.05
+#: Particles with fewer selected bonds get their next-nearest neighbours (within the cap).
+MIN_SELECTED_BONDS = 3
+#: Smallest gap left between unbonded neighbours, relative to r_i + r_j (2e-4 mean radii):
+#: larger than any bond's |gap| (TOUCH_TOLERANCE) and than find_bonds' default, so the
+#: bond list is the same for any gap tolerance between the two.
+UNBONDED_CLEARANCE = 1e-4
 #: Resolution limits: fewer diameters than this across h0 is not a packing.
 MIN_PARTICLES_ACROSS = 3.0
 #: Refuse packings with more particles than this (override with max_particles=).
@@ -112,6 +172,15 @@ _STAGE_SWEEPS = 300  # sweep cap per stage
 _STAGE_TOLERANCE = 0.03  # overlap accepted at the end of a growth stage
 _FINAL_CHUNK = 60  # sweeps between jam checks at full size
 _JAM_REMOVAL_FRACTION = 0.003  # at most this fraction removed per jam check
+_CLOSE_SKIN = 0.2  # Verlet skin of the closing, in r_min
+_CLOSE_CHUNK = 50  # closing sweeps between checks for stalled (frustrated) bonds
+_CLOSE_STALL = 0.5  # a chunk that does not halve the largest bond error has stalled
+_CLOSE_DROP_FRACTION = 0.003  # at most this fraction of the bonds dropped per check
+_CLOSE_TARGET = 1e-9  # relative error (of r_i + r_j) at which the closing stops
+_CLOSE_SOR_FACTOR = 1.8  # over-relaxation of the bond projections
+_CLOSE_WALL_SOR = 1.5  # over-relaxation of the surface projections
+_CLOSE_RADIUS_WEIGHT = 1.0  # inverse "mass" of a radius against a centre's in the closing
+_CLOSE_MAX_SWEEPS = 3000
 _SOR_FACTOR = 1.8  # over-relaxation of the Gauss-Seidel steps (measured fastest of 1-1.9)
 _DEFAULT_MAX_SWEEPS = 3000
 _VOXEL_BUDGET = 4_000_000
@@ -687,11 +756,150 @@ def _relax(x, r, scale, n_sweeps, tol, max_step, omega, wall_d, wall_x, worst, s
     return done, max_ov, max_pen, stale
 
 
+@njit(cache=True, error_model="numpy")
+def _close(x, r, r_lo, r_hi, radius_weight, n_sweeps, target, omega, wall_omega, clearance,
+           max_step, bond_start, bond_other, bond_id, residual, nb_start, nb_items, nb_bonded,
+           order, x_build, stale_distance, wall_d, wall_x, tri, pseudo, tri_sphere, bin_origin,
+           bin_size, bin_shape, bin_start, bin_items, col_origin, col_size, col_shape, col_start,
+           col_items):
+    """Gauss-Seidel closing of the bonded gaps (module docstring, step 7), in place.
+
+    Position-based projection (Mueller et al. 2007) of three kinds of
+    constraint on the centres x and radii r.  With w = ``radius_weight`` the
+    inverse "mass" of a radius against 1 for a centre, a constraint C(q) is
+    projected by ``dq_k = -omega C w_k grad_k C / sum_k w_k |grad_k C|^2``:
+
+    * bond (i, j), visited from its lower index: C = d_ij - r_i - r_j = 0,
+      grad_x = -+ e_ij (e_ij the unit vector from i to j), grad_r = -1: both
+      centres move along the line of centres and both radii change, by
+      ``omega C / (2 + 2 w)`` and ``w omega C / (2 + 2 w)``;
+    * unbonded neighbour j > i: C = d_ij - (1 + clearance)(r_i + r_j) >= 0,
+      projected only when violated, not over-relaxed (omega = 1);
+    * surface: C = phi(x_i) - r_i >= 0 (phi the signed distance, positive
+      inside; grad_x = the inward normal), over-relaxed by ``wall_omega``.
+
+    Radii are then clipped to ``[r_lo, r_hi]``.  ``residual[b]`` receives bond
+    b's ``(d - r_i - r_j) / (r_i + r_j)`` at its projection.  Pairs come from
+    Verlet lists built at ``x_build``; the call returns early (lists stale)
+    when a particle has moved by ``stale_distance``.  Returns (sweeps done,
+    largest |bond error|, largest unbonded violation, largest protrusion,
+    stale), the errors relative to r_i + r_j or r_i, of the last sweep.
+    """
+    n = x.shape[0]
+    stale = False
+    max_bond = 0.0
+    max_free = 0.0
+    max_pen = 0.0
+    done = 0
+    w = radius_weight
+    for sweep in range(1, n_sweeps + 1):
+        done = sweep
+        max_bond = 0.0
+        max_free = 0.0
+        max_pen = 0.0
+        for idx in range(n):
+            i = order[idx]
+            for m in range(bond_start[i], bond_start[i + 1]):
+                j = bond_other[m]
+                if j < i:
+                    continue
+                ex = x[j, 0] - x[i, 0]
+                ey = x[j, 1] - x[i, 1]
+                ez = x[j, 2] - x[i, 2]
+                d = math.sqrt(ex * ex + ey * ey + ez * ez)
+                rest = r[i] + r[j]
+                c = d - rest
+                residual[bond_id[m]] = c / rest
+                if abs(c) > max_bond * rest:
+                    max_bond = abs(c) / rest
+                if d <= 0.0:
+                    continue
+                s = omega * c / (2.0 + 2.0 * w)
+                if abs(s) > max_step:
+                    s = max_step if s > 0.0 else -max_step
+                f = s / d
+                x[i, 0] += f * ex
+                x[i, 1] += f * ey
+                x[i, 2] += f * ez
+                x[j, 0] -= f * ex
+                x[j, 1] -= f * ey
+                x[j, 2] -= f * ez
+                if w > 0.0:
+                    r[i] = min(max(r[i] + w * s, r_lo[i]), r_hi[i])
+                    r[j] = min(max(r[j] + w * s, r_lo[j]), r_hi[j])
+            for m in range(nb_start[i], nb_start[i + 1]):
+                j = nb_items[m]
+                if j < i or nb_bonded[m]:
+                    continue
+                ex = x[j, 0] - x[i, 0]
+                ey = x[j, 1] - x[i, 1]
+                ez = x[j, 2] - x[i, 2]
+                d2 = ex * ex + ey * ey + ez * ez
+                rsum = r[i] + r[j]
+                least = (1.0 + clearance) * rsum
+                if d2 >= least * least:
+                    continue
+                d = math.sqrt(d2)
+                if (least - d) / rsum > max_free:
+                    max_free = (least - d) / rsum
+                if d <= 0.0:
+                    x[i, 0] -= 0.5 * least
+                    x[j, 0] += 0.5 * least
+                    continue
+                s = max((d - least) / (2.0 + 2.0 * w * (1.0 + clearance) ** 2), -max_step)
+                f = s / d
+                x[i, 0] += f * ex
+                x[i, 1] += f * ey
+                x[i, 2] += f * ez
+                x[j, 0] -= f * ex
+                x[j, 1] -= f * ey
+                x[j, 2] -= f * ez
+                if w > 0.0:
+                    g = w * (1.0 + clearance) * s
+                    r[i] = min(max(r[i] + g, r_lo[i]), r_hi[i])
+                    r[j] = min(max(r[j] + g, r_lo[j]), r_hi[j])
+            ri = r[i]
+            xi, yi, zi = x[i, 0], x[i, 1], x[i, 2]
+            drift = math.sqrt((xi - wall_x[i, 0]) ** 2 + (yi - wall_x[i, 1]) ** 2
+                              + (zi - wall_x[i, 2]) ** 2)
+            if wall_d[i] - drift < ri:
+                sd, nx, ny, nz = _signed_distance_point(
+                    xi, yi, zi, ri + 2.0 * stale_distance, True, tri, pseudo, tri_sphere,
+                    bin_origin, bin_size, bin_shape, bin_start, bin_items, col_origin, col_size,
+                    col_shape, col_start, col_items)
+                wall_d[i] = sd
+                wall_x[i, 0] = xi
+                wall_x[i, 1] = yi
+                wall_x[i, 2] = zi
+                pen = ri - sd
+                if pen > 0.0:
+                    if pen / ri > max_pen:
+                        max_pen = pen / ri
+                    s = min(wall_omega * pen / (1.0 + w), max_step)
+                    x[i, 0] = xi + nx * s
+                    x[i, 1] = yi + ny * s
+                    x[i, 2] = zi + nz * s
+                    if w > 0.0:
+                        r[i] = min(max(ri - w * s, r_lo[i]), r_hi[i])
+        if max_bond < target and max_free < target and max_pen < target:
+            break
+        moved = 0.0
+        for i in range(n):
+            away = ((x[i, 0] - x_build[i, 0]) ** 2 + (x[i, 1] - x_build[i, 1]) ** 2
+                    + (x[i, 2] - x_build[i, 2]) ** 2)
+            if away > moved:
+                moved = away
+        if math.sqrt(moved) > stale_distance:
+            stale = True
+            break
+    return done, max_bond, max_free, max_pen, stale
+
+
 # ----------------------------------------------------------------------------- packing
 def pack_mesh(mesh_mm, particles_across: float | None = 12.0,
               mean_radius_mm: float | None = None, seed: int = 0,
               radius_ratio: float = DEFAULT_RADIUS_RATIO, porosity: float = DEFAULT_POROSITY,
-              gap_tolerance: float = DEFAULT_GAP_TOLERANCE,
+              gap_tolerance: float | None = None,
               overlap_tolerance: float = DEFAULT_OVERLAP_TOLERANCE,
               max_particles: int = DEFAULT_MAX_PARTICLES,
               thin_diameters: float = DEFAULT_THIN_DIAMETERS,
@@ -721,8 +929,13 @@ def pack_mesh(mesh_mm, particles_across: float | None = 12.0,
         deficit of the layer against the surface, so that the overall porosity
         over V (``info["porosity"]``) is higher than the bulk one
         (``info["bulk_porosity"]``, measured) by about ``delta S / V``.
-    gap_tolerance : float
-        Bond rule, as a fraction of the pair's mean radius (see :func:`find_bonds`).
+    gap_tolerance : float, optional
+        Bond selection before the closing, as a fraction of the pair's mean
+        radius: every pair within it is bonded (see :func:`find_bonds`).
+        Default None: the :data:`TARGET_BONDS_PER_PARTICLE` ``n`` pairs of
+        smallest gap, within :data:`MAX_SELECTION_GAP_TOLERANCE` (step 6); the
+        tolerance used is in ``info["gap_tolerance"]``.  Either way the final
+        bonds are the pairs that touch after the closing (step 7).
     overlap_tolerance : float
         Largest pair overlap r_i + r_j - d_ij relative to the pair's mean radius,
         and largest protrusion through the surface relative to r_i.
@@ -742,7 +955,12 @@ def pack_mesh(mesh_mm, particles_across: float | None = 12.0,
         overlap statistics (max / mean relative overlap of overlapping pairs),
         protrusion statistics, n_particles, n_bonds, bonds_per_particle, bond
         gap statistics, dropped particles (by reason), gap tolerance, sweeps,
-        thin-feature fraction.
+        thin-feature fraction; and the closing: n_bonds_selected,
+        n_bonds_closed, bonds_dropped_by_closing, closing_sweeps,
+        closing_converged, max_abs_bond_gap_before_closing_rel and
+        max_abs_bond_gap_rel (mean radii), max_bond_strain (|d - r_i - r_j| /
+        (r_i + r_j), the bonds' pre-strain), min_unbonded_gap_rel,
+        max_radius_change_rel, touch_tolerance, unbonded_clearance, bond_rule.
 
     Raises
     ------
@@ -827,22 +1045,46 @@ def pack_mesh(mesh_mm, particles_across: float | None = 12.0,
     keep &= ~_worst_overlaps(centres, radii, keep, overlap_tolerance)
     dropped["overlap above tolerance"] = int((~keep).sum()) - int(bad_wall.sum())
     centres, radii = centres[keep], radii[keep]
-    bonds = find_bonds(centres, radii, gap_tolerance)
+    selected, gap_tolerance = _select_bonds(centres, radii, gap_tolerance)
+    cluster = _largest_cluster(len(radii), selected)
+    floating = int((~cluster).sum())
+    if not cluster.all():
+        centres, radii = centres[cluster], radii[cluster]
+        new_index = np.cumsum(cluster) - 1
+        selected = np.ascontiguousarray(new_index[selected[cluster[selected[:, 0]]]])
+    gap_before = _pair_errors(centres, radii, selected)
+
+    # --- close the selected bonds (step 7); then the bond list is the touching pairs
+    radii_before = radii
+    centres, radii, closed, closing = _close_bonds(centres, radii, selected, geometry,
+                                                   (r_min, r_max), _CLOSE_MAX_SWEEPS)
+    closing["max_radius_change_rel"] = float(np.abs(radii / radii_before - 1.0).max())
+    failed = _unclosed_particles(centres, radii, closed, geometry, overlap_tolerance)
+    dropped["could not close"] = int(failed.sum())
+    if failed.any():
+        centres, radii = centres[~failed], radii[~failed]
+    bonds = touching_pairs(centres, radii)
     cluster = _largest_cluster(len(radii), bonds)
-    dropped["not in the largest bonded cluster"] = int((~cluster).sum())
+    dropped["not in the largest bonded cluster"] = floating + int((~cluster).sum())
+    closing["n_closed"] = int(len(closed))
+    closing["n_removed_after"] = int(failed.sum()) + int((~cluster).sum())
     if not cluster.all():
         centres, radii = centres[cluster], radii[cluster]
     order = _spatial_order(centres, 2.0 * r_max)
     centres = np.ascontiguousarray(centres[order])
     radii = np.ascontiguousarray(radii[order])
-    bonds = find_bonds(centres, radii, gap_tolerance)
+    bonds = touching_pairs(centres, radii)
+    closing["n_selected"] = int(len(selected))
+    closing["max_abs_gap_before_rel"] = float(2.0 * np.abs(gap_before).max()) if len(
+        gap_before) else 0.0
 
     info = _packing_info(centres, radii, bonds, geometry, voxels, volume, seed=seed,
                          particles_across=particles_across, r_mean=r_mean, r_min=r_min,
                          r_max=r_max, radius_ratio=radius_ratio, porosity=porosity,
                          gap_tolerance=gap_tolerance, overlap_tolerance=overlap_tolerance,
                          n_target=n_target, dropped=dropped, sweeps=state.sweeps,
-                         thin_fraction=thin_fraction, thin_diameters=thin_diameters)
+                         thin_fraction=thin_fraction, thin_diameters=thin_diameters,
+                         closing=closing)
     return Packing(centres_m=np.ascontiguousarray(centres * MM),
                    radii_m=np.ascontiguousarray(radii * MM), bonds=bonds, info=info)
 
@@ -934,6 +1176,176 @@ class _Relaxation:
         self._reorder(keep)
         return int(removed.sum())
 
+
+def _bond_lists(n: int, bonds: np.ndarray):
+    """CSR of each particle's bonds: (start, partner, bond index), both ends listed."""
+    m = len(bonds)
+    ends = np.concatenate([bonds[:, 0], bonds[:, 1]])
+    partners = np.concatenate([bonds[:, 1], bonds[:, 0]])
+    ids = np.concatenate([np.arange(m), np.arange(m)])
+    order = np.argsort(ends, kind="stable")
+    start = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(np.bincount(ends, minlength=n), out=start[1:])
+    return (start, np.ascontiguousarray(partners[order], dtype=np.int64),
+            np.ascontiguousarray(ids[order], dtype=np.int64))
+
+
+def _close_bonds(centres, radii, bonds, geometry, radius_range, max_sweeps: int):
+    """Close the selected bonds (kernel :func:`_close`); drop the bonds that cannot close.
+
+    Every :data:`_CLOSE_CHUNK` sweeps the largest bond error is compared with
+    the one a chunk before: a drop by less than :data:`_CLOSE_STALL` means a
+    frustrated loop (over-constrained bonds, or bonds against the surface or
+    the radius bounds), and its worst bond is removed: the bonds whose error
+    exceeds half the largest, worst first, one per neighbourhood (midpoints
+    farther apart than 2.1 r_max), at most :data:`_CLOSE_DROP_FRACTION` of
+    the bonds per check.  Deterministic (stable sorts, fixed order).
+
+    Parameters
+    ----------
+    centres, radii : (n, 3), (n,) float64, mm; not modified.
+    bonds : (m, 2) int64, pairs i < j, sorted.
+    radius_range : (lo, hi), or arrays of per-particle bounds, mm.
+
+    Returns
+    -------
+    (centres, radii, bonds, record)
+        The moved centres and adjusted radii, the bonds kept, and
+        ``record``: sweeps, bonds dropped, converged (bool), and the largest
+        relative bond error, unbonded violation and protrusion of the last sweep.
+    """
+    x = np.ascontiguousarray(centres, dtype=np.float64).copy()
+    radii = np.ascontiguousarray(radii, dtype=np.float64).copy()
+    n = len(radii)
+    r_lo = np.ascontiguousarray(np.broadcast_to(np.asarray(radius_range[0], float), (n,)))
+    r_hi = np.ascontiguousarray(np.broadcast_to(np.asarray(radius_range[1], float), (n,)))
+    bonds = np.ascontiguousarray(bonds, dtype=np.int64).reshape(-1, 2)
+    skin = _CLOSE_SKIN * float(r_lo.min())
+    max_step = 0.25 * float(r_lo.min())
+    reach = 2.1 * float(r_hi.max())
+    wall_d = np.full(n, -1.0)
+    wall_x = x.copy()
+    sweeps = 0
+    n_dropped = 0
+    previous = np.inf
+    errors = (np.inf, np.inf, np.inf)
+    residual = np.zeros(len(bonds))
+    while sweeps < max_sweeps:
+        bond_start, bond_other, bond_id = _bond_lists(n, bonds)
+        bond_keys = bonds[:, 0] * n + bonds[:, 1]
+        residual = np.zeros(len(bonds))
+        left = min(_CLOSE_CHUNK, max_sweeps - sweeps)
+        while left > 0:
+            start, items, order = _neighbour_lists(x, radii, 1.0, skin)
+            row = np.repeat(np.arange(n, dtype=np.int64), np.diff(start))
+            nb_bonded = np.isin(np.minimum(row, items) * n + np.maximum(row, items), bond_keys)
+            done, e_bond, e_free, e_pen, stale = _close(
+                x, radii, r_lo, r_hi, _CLOSE_RADIUS_WEIGHT, left, _CLOSE_TARGET,
+                _CLOSE_SOR_FACTOR, _CLOSE_WALL_SOR, UNBONDED_CLEARANCE, max_step, bond_start,
+                bond_other, bond_id, residual, start, items, nb_bonded, order, x.copy(),
+                0.5 * skin, wall_d, wall_x, *geometry.args())
+            sweeps += done
+            left -= done
+            errors = (float(e_bond), float(e_free), float(e_pen))
+            if not stale:
+                break
+        if max(errors) < _CLOSE_TARGET:
+            break
+        stalled = errors[0] > _CLOSE_STALL * previous and errors[0] > _CLOSE_TARGET
+        previous = errors[0]
+        if not stalled:
+            continue
+        error = np.abs(residual)
+        candidates = np.flatnonzero(error > 0.5 * error.max())
+        candidates = candidates[np.argsort(-error[candidates], kind="stable")]
+        candidates = candidates[:max(1, int(_CLOSE_DROP_FRACTION * len(bonds)))]
+        middle = 0.5 * (x[bonds[candidates, 0]] + x[bonds[candidates, 1]])
+        drop = np.zeros(len(bonds), dtype=bool)
+        blocked = np.zeros(len(candidates), dtype=bool)
+        for k in range(len(candidates)):
+            if blocked[k]:
+                continue
+            drop[candidates[k]] = True
+            blocked |= np.linalg.norm(middle - middle[k], axis=1) < reach
+        n_dropped += int(drop.sum())
+        bonds = np.ascontiguousarray(bonds[~drop])
+        previous = np.inf
+    converged = bool(max(errors) < _CLOSE_TARGET)
+    return x, radii, bonds, {"sweeps": int(sweeps), "n_dropped": int(n_dropped),
+                             "converged": converged, "bond_error": errors[0],
+                             "unbonded_violation": errors[1], "protrusion": errors[2]}
+
+
+def _select_bonds(centres, radii, gap_tolerance):
+    """(bonds, gap tolerance): the pairs to close (module docstring, step 6).
+
+    With ``gap_tolerance`` None: the ``TARGET_BONDS_PER_PARTICLE n`` pairs of
+    smallest gap (with all pairs tied with the last), none with a gap above
+    :data:`MAX_SELECTION_GAP_TOLERANCE` mean radii; the tolerance returned is
+    the largest gap so selected.  Otherwise every pair within ``gap_tolerance``
+    (:func:`find_bonds`).  Then a particle with fewer than
+    :data:`MIN_SELECTED_BONDS` bonds also gets its smallest-gap neighbours
+    within :data:`MAX_SELECTION_GAP_TOLERANCE` (pairs in increasing gap), so
+    that no particle hangs by one bond or floats when a neighbour is near.
+    """
+    candidates = find_bonds(centres, radii, max(MAX_SELECTION_GAP_TOLERANCE,
+                                                gap_tolerance or 0.0))
+    if len(candidates) == 0:
+        return candidates, float(gap_tolerance or 0.0)
+    d = np.linalg.norm(centres[candidates[:, 0]] - centres[candidates[:, 1]], axis=1)
+    rsum = radii[candidates[:, 0]] + radii[candidates[:, 1]]
+    # the same expression as find_bonds' test, d - rsum <= tol * 0.5 * rsum
+    gap = (d - rsum) / (0.5 * rsum)
+    if gap_tolerance is None:
+        wanted = int(round(TARGET_BONDS_PER_PARTICLE * len(radii)))
+        if len(candidates) <= wanted or wanted == 0:
+            tolerance = MAX_SELECTION_GAP_TOLERANCE
+        else:
+            tolerance = max(float(np.sort(gap, kind="stable")[wanted - 1]), 0.0)
+    else:
+        tolerance = float(gap_tolerance)
+    chosen = d - rsum <= tolerance * 0.5 * rsum
+    count = np.bincount(candidates[chosen].ravel(), minlength=len(radii))
+    for k in np.argsort(gap, kind="stable"):
+        if chosen[k] or gap[k] > MAX_SELECTION_GAP_TOLERANCE:
+            continue
+        i, j = candidates[k]
+        if count[i] < MIN_SELECTED_BONDS or count[j] < MIN_SELECTED_BONDS:
+            chosen[k] = True
+            count[i] += 1
+            count[j] += 1
+    return np.ascontiguousarray(candidates[chosen]), tolerance
+
+
+def _pair_errors(centres, radii, bonds):
+    """(d - r_i - r_j) / (r_i + r_j) of each bond."""
+    if len(bonds) == 0:
+        return np.zeros(0)
+    d = np.linalg.norm(centres[bonds[:, 0]] - centres[bonds[:, 1]], axis=1)
+    rsum = radii[bonds[:, 0]] + radii[bonds[:, 1]]
+    return (d - rsum) / rsum
+
+
+def _unclosed_particles(centres, radii, bonds, geometry, overlap_tolerance) -> np.ndarray:
+    """Mask of the particles to remove so that the touching pairs are exactly the closed bonds.
+
+    After a closing that did not converge: a bond whose |error| exceeds
+    TOUCH_TOLERANCE is not a bond any more (an open one just becomes an
+    unbonded pair), and a pair that overlaps or touches without being a closed
+    bond, or a sphere protruding beyond ``overlap_tolerance``, costs its
+    smaller sphere (deterministic).  Empty after a converged closing.
+    """
+    n = len(radii)
+    bad = np.zeros(n, dtype=bool)
+    sd = geometry.signed(centres, 2.0 * float(radii.max()))
+    bad |= (sd <= 0.0) | ((radii - sd) / radii > overlap_tolerance)
+    closed = bonds[np.abs(_pair_errors(centres, radii, bonds)) <= TOUCH_TOLERANCE]
+    closed_keys = set((closed[:, 0] * n + closed[:, 1]).tolist())
+    for i, j in touching_pairs(centres, radii):
+        if bad[i] or bad[j] or int(i) * n + int(j) in closed_keys:
+            continue
+        bad[i if (radii[i], -i) < (radii[j], -j) else j] = True
+    return bad
 
 def _check_mesh(mesh) -> None:
     try:
@@ -1155,6 +1567,13 @@ def _packing_info(centres, radii, bonds, geometry, voxels, volume, **kw) -> dict
         bond_gap = 2.0 * (bd - brs) / brs
     else:
         bond_gap = np.zeros(1)
+    if len(pairs):
+        bonded = np.isin(pairs[:, 0] * n + pairs[:, 1], bonds[:, 0] * n + bonds[:, 1])
+        unbonded_gap = -0.5 * rel[~bonded]
+        min_unbonded_gap = float(unbonded_gap.min()) if unbonded_gap.size else float("inf")
+    else:
+        min_unbonded_gap = float("inf")
+    closing = kw["closing"]
     solid = float(np.sum(4.0 / 3.0 * math.pi * radii**3))
     bulk_solid, n_points = _bulk_solid_fraction(centres, radii, voxels,
                                                 2.0 * kw["r_mean"], kw["seed"])
@@ -1169,7 +1588,8 @@ def _packing_info(centres, radii, bonds, geometry, voxels, volume, **kw) -> dict
         "r_min_mm": float(kw["r_min"]),
         "r_max_mm": float(kw["r_max"]),
         "radius_ratio": float(kw["radius_ratio"]),
-        "radius_distribution": "uniform",
+        "radius_distribution": ("uniform on [r_min, r_max], then adjusted by the closing "
+                                "(at most max_radius_change_rel, kept in [r_min, r_max])"),
         "target_bulk_porosity": float(kw["porosity"]),
         "porosity": 1.0 - solid / volume,
         "porosity_definition": "1 - sum(4/3 pi r^3) / mesh volume",
@@ -1192,6 +1612,24 @@ def _packing_info(centres, radii, bonds, geometry, voxels, volume, **kw) -> dict
         "mean_bond_gap_rel": float(bond_gap.mean()),
         "bond_gap_definition": "(d_ij - r_i - r_j) / ((r_i + r_j) / 2) over bonded pairs",
         "gap_tolerance": float(kw["gap_tolerance"]),
+        "bond_rule": ("pairs that touch, |d_ij - (r_i + r_j)| <= touch_tolerance (r_i + r_j), "
+                      "after closing the gaps of the pairs selected within gap_tolerance"),
+        "touch_tolerance": float(TOUCH_TOLERANCE),
+        "unbonded_clearance": float(UNBONDED_CLEARANCE),
+        "max_bond_strain": float(np.abs(bond_gap).max()) / 2.0,
+        "bond_strain_definition": "|d_ij - (r_i + r_j)| / (r_i + r_j) over bonded pairs",
+        "min_unbonded_gap_rel": min_unbonded_gap,
+        "unbonded_gap_definition": ("(d_ij - r_i - r_j) / (r_i + r_j) over unbonded pairs "
+                                    "closer than 2 r_max"),
+        "n_bonds_selected": int(closing["n_selected"]),
+        "bonds_dropped_by_closing": int(closing["n_dropped"]),
+        "n_bonds_closed": int(closing["n_closed"]),
+        "n_particles_removed_after_closing": int(closing["n_removed_after"]),
+        "closing_sweeps": int(closing["sweeps"]),
+        "closing_converged": bool(closing["converged"]),
+        "max_abs_bond_gap_before_closing_rel": float(closing["max_abs_gap_before_rel"]),
+        "max_abs_bond_gap_rel": float(np.abs(bond_gap).max()),
+        "max_radius_change_rel": float(closing["max_radius_change_rel"]),
         "dropped": {k: int(v) for k, v in kw["dropped"].items()},
         "n_dropped": int(sum(kw["dropped"].values())),
         "relaxation_sweeps": int(kw["sweeps"]),

@@ -20,7 +20,7 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from shapematters.backends import packing as P
-from shapematters.backends.bonds import DEFAULT_GAP_TOLERANCE, find_bonds
+from shapematters.backends.bonds import TOUCH_TOLERANCE, find_bonds
 from shapematters.errors import InputError, MeshError
 
 MM = 1e-3
@@ -196,7 +196,8 @@ def test_mean_radius_alternative():
 def test_bonds_connected_and_by_the_gap_rule(packed, shape):
     _, packing = packed[shape]
     n = len(packing.radii_m)
-    expected = find_bonds(packing.centres_m, packing.radii_m, DEFAULT_GAP_TOLERANCE)
+    # version 2: the bonds are exactly the pairs that touch (within TOUCH_TOLERANCE)
+    expected = find_bonds(packing.centres_m, packing.radii_m, 2 * TOUCH_TOLERANCE)
     assert np.array_equal(packing.bonds, expected)
     graph = coo_matrix((np.ones(len(expected)), (expected[:, 0], expected[:, 1])), shape=(n, n))
     n_components, _ = connected_components(graph, directed=False)
@@ -206,6 +207,33 @@ def test_bonds_connected_and_by_the_gap_rule(packed, shape):
     assert packing.info["n_particles"] == n
     assert packing.info["n_dropped"] == sum(packing.info["dropped"].values())
 
+
+
+@pytest.mark.parametrize("shape", SHAPES)
+def test_bonded_pairs_touch_and_unbonded_pairs_keep_clear(packed, shape):
+    """Version 2: |d - (r_i + r_j)| <= TOUCH_TOLERANCE (r_i + r_j) on every bond, and every
+    unbonded neighbour at least UNBONDED_CLEARANCE (r_i + r_j) away (less the closing's
+    stopping error, 1e-9), so find_bonds gives the bond list at any tolerance in between."""
+    _, packing = packed[shape]
+    c, r, bonds = packing.centres_m, packing.radii_m, packing.bonds
+    n = len(r)
+    pairs = cKDTree(c).query_pairs(2 * r.max() * 1.01, output_type="ndarray")
+    rsum = r[pairs[:, 0]] + r[pairs[:, 1]]
+    strain = (np.linalg.norm(c[pairs[:, 0]] - c[pairs[:, 1]], axis=1) - rsum) / rsum
+    bonded = np.isin(pairs[:, 0] * n + pairs[:, 1], bonds[:, 0] * n + bonds[:, 1])
+    assert bonded.sum() == len(bonds)
+    assert np.abs(strain[bonded]).max() <= TOUCH_TOLERANCE
+    assert strain[~bonded].min() >= P.UNBONDED_CLEARANCE - 1e-8
+    for tolerance in (2 * TOUCH_TOLERANCE, 1e-5, 1e-4, 1.9 * P.UNBONDED_CLEARANCE):
+        assert np.array_equal(find_bonds(c, r, tolerance), bonds)
+    info = packing.info
+    assert info["closing_converged"] and info["closing_sweeps"] > 0
+    assert info["max_bond_strain"] == pytest.approx(np.abs(strain[bonded]).max(), abs=1e-12)
+    assert info["min_unbonded_gap_rel"] == pytest.approx(strain[~bonded].min(), rel=1e-3)
+    # the closing had work to do: selected gaps were up to a few per cent of a radius
+    assert info["max_abs_bond_gap_before_closing_rel"] > 1e-3
+    assert info["n_bonds_closed"] + info["bonds_dropped_by_closing"] == info["n_bonds_selected"]
+    assert 0 < info["max_radius_change_rel"] <= 0.1
 
 def test_info_records_how_it_was_made(packed):
     info = packed["disk"][1].info
