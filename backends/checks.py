@@ -46,11 +46,12 @@ from shapematters.errors import InputError, ShapemattersError
 QUICK_STATIC = StaticScene(platen_speed_m_s=0.2, record_every=20)
 QUICK_DYNAMIC = DynamicScene(max_duration_s=2.0e-4, record_every=20)
 #: Scenes of the contract checks, which test the protocol, not the physics: platens at
-#: 1 m/s (on the 5 mm contract disk the peak comes after 4 600 (Numba) to 9 300 (YADE)
-#: steps, bonds broken) and a 50 us impact (the ball has loaded the disk to
-#: its peak force and broken bonds by then); ~100-200 history rows either way.
-CONTRACT_STATIC = StaticScene(platen_speed_m_s=1.0, record_every=50)
-CONTRACT_DYNAMIC = DynamicScene(max_duration_s=5.0e-5, record_every=20)
+#: 2 m/s (on the 5 mm contract disk of 53 spheres the peak comes at 1.2 % strain after
+#: ~2 600 Numba steps, bonds broken, the force halved by 1.5 %) and a 30 us impact (the
+#: ball has loaded the disk past its peak force and broken bonds by then); 50-100 history
+#: rows.  An external engine pays a few ms per step in its Python driver, so steps count.
+CONTRACT_STATIC = StaticScene(platen_speed_m_s=2.0, record_every=50)
+CONTRACT_DYNAMIC = DynamicScene(max_duration_s=3.0e-5, record_every=20)
 #: Relative tolerance of the two-particle stiffness check (quasi-static dynamics, damping).
 ELASTIC_TOLERANCE = 0.02
 #: Scene overrides of the two-particle check: 0.1 m/s with a short ramp to 0.4 % strain
