@@ -14,8 +14,12 @@ from __future__ import annotations
 
 import numpy as np
 
-#: Default gap tolerance, as a fraction of the pair's mean radius (see the report of
-#: packing version 2: a tight value, GenGeo's rule, is recommended for user packings).
+#: Default gap tolerance of user packings without bonds (Specimen.from_packing, .geo/CSV
+#: readers), as a fraction of the pair's mean radius.  0.05 bonds pairs that do not touch,
+#: which ESyS's rest length r_i + r_j prestresses (the engine then warns).  The value meant
+#: to replace it is GenGeo's rule, 1e-4 (GenGeo: 1e-5 model units on radii of ~0.1-1): it
+#: bonds touching and overlapping pairs only and returns packing version 2's bond lists
+#: exactly (their bonds touch within 2e-6 mean radii, unbonded pairs keep 2e-4 apart).
 DEFAULT_GAP_TOLERANCE = 0.05
 #: Two spheres touch when |d - (r_i + r_j)| <= TOUCH_TOLERANCE (r_i + r_j): the bond
 #: pre-strain is then below 1e-6, 3e-4 of the placeholder material's tensile break
