@@ -31,8 +31,7 @@ def _free_simulation(centres_mm, radii_mm, bonds=None, record_every=1):
     """A Simulation with no walls moving, no damping and no stop rules."""
     specimen = Specimen.from_packing(np.asarray(centres_mm, float), np.asarray(radii_mm, float),
                                      bonds=bonds)
-    sim = Simulation(specimen, MATERIAL, EngineOptions(rest_length="initial_distance"),
-                     nchunks=1)
+    sim = Simulation(specimen, MATERIAL, EngineOptions(rest_length="initial_distance"))
     sim.setup_static(StaticScene(record_every=record_every, snapshot_labels=(), local_damping=0.0,
                                  max_steps=10**7))
     sim.par[S.DAMPING] = 0.0
@@ -141,7 +140,7 @@ def test_bonded_bar_wave_speed_matches_bond_stiffness():
 
 def _perturbed_block(scale=1e-3):
     specimen = tiny_specimen()
-    sim = Simulation(specimen, MATERIAL, EngineOptions(), nchunks=1)
+    sim = Simulation(specimen, MATERIAL, EngineOptions())
     sim.setup_static(StaticScene(record_every=10, snapshot_labels=(), max_steps=10**7))
     sim.flag[S.HAS_TOP] = 0
     sim.flag[S.HAS_BOT] = 0
@@ -178,7 +177,7 @@ def test_requested_step_above_the_limit_is_refused():
     from shapematters.backends.bpm.engine import NumbaBackend
 
     specimen = tiny_specimen()
-    sim = Simulation(specimen, MATERIAL, EngineOptions(), nchunks=1)
+    sim = Simulation(specimen, MATERIAL, EngineOptions())
     sim.setup_static(StaticScene())
     limit = sim.dt_crit
     engine = NumbaBackend(threads=1)

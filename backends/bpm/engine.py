@@ -35,8 +35,6 @@ from shapematters.backends.scenes import StaticScene
 from shapematters.errors import InputError
 
 ENGINE_VERSION = "1.0"
-#: Work chunks per thread in the parallel force pass (load balance vs overhead).
-CHUNKS_PER_THREAD = 8
 
 
 class NumbaBackend(BaseBackend):
@@ -106,8 +104,7 @@ class NumbaBackend(BaseBackend):
 
     def _simulation(self, mode, specimen, scene, material, threads):
         scaling = scene.density_scaling if mode == "static" else 1.0
-        sim = Simulation(specimen, material, self.options, nchunks=CHUNKS_PER_THREAD * threads,
-                         density_scaling=scaling)
+        sim = Simulation(specimen, material, self.options, density_scaling=scaling)
         if mode == "static":
             sim.setup_static(scene)
         else:

@@ -12,9 +12,11 @@ body frame to the world, so ``(0, w) q`` is the quaternion derivative; spheres
 have ``I = 2/5 m r^2`` and no gyroscopic term.  The damping coefficient
 gamma is the scene's ``local_damping`` (static runs) or 0 (impact runs).
 
-Each particle first sums its bond and contact entries (written by the force
-pass into the particle's own contiguous CSR entries), always in the same
-order, so the result does not depend on the number of threads.
+Each particle's force and moment is its load from the block-internal bonds
+and contacts (added directly by the force pass), plus the wall and ball force,
+plus its cross-block bond and contact entries (the particle's own contiguous
+CSR entries), always in the same order, so the result does not depend on the
+number of threads (see :func:`~shapematters.backends.bpm.loop.interaction_forces`).
 
 Recorded steps also store the kinetic energy with the synchronised velocity
 ``(v_{n-1/2} + v_{n+1/2}) / 2``, the velocity-Verlet estimate at the time of
@@ -30,34 +32,35 @@ from numba import njit, prange
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _damped(force, velocity, gamma):
-    if gamma == 0.0 or velocity == 0.0:
-        return force
-    if velocity > 0.0:
-        return force - gamma * abs(force)
-    return force + gamma * abs(force)
+    """F - gamma |F| sign(v), branch free (a branch on the sign of v mispredicts half the time).
+
+    Same bits as the branched form: multiplying by sign(v) = +-1 or 0 is exact.
+    """
+    sign = (1.0 if velocity > 0.0 else 0.0) - (1.0 if velocity < 0.0 else 0.0)
+    return force - gamma * abs(force) * sign
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
 def gather_and_integrate(P, B, C, dt, gamma, record):
-    """Sum the forces on every particle, then advance it by one step.
+    """Total force and moment on every particle (load + walls + cross entries), then one step.
 
     Returns the largest squared displacement since the last neighbour build.
     """
     # Unpack every array first: Numba loses writes made through tuple attributes in a prange.
     pos, vel, quat, angvel = P.pos, P.vel, P.quat, P.angvel
     inv_mass, inv_inertia, pos_ref = P.inv_mass, P.inv_inertia, P.pos_ref
-    extra, kinetic = P.extra_force, P.kinetic
-    bptr, bentry = B.ptr, B.entry
-    cptr, centry = C.ptr, C.entry
+    extra, kinetic, load = P.extra_force, P.kinetic, P.load
+    bptr, bentry = B.xptr, B.xentry
+    cptr, centry = C.xptr, C.xentry
     n = pos.shape[0]
     worst = 0.0
     for i in prange(n):
-        fx = extra[i, 0]
-        fy = extra[i, 1]
-        fz = extra[i, 2]
-        mx = 0.0
-        my = 0.0
-        mz = 0.0
+        fx = load[i, 0] + extra[i, 0]
+        fy = load[i, 1] + extra[i, 1]
+        fz = load[i, 2] + extra[i, 2]
+        mx = load[i, 3]
+        my = load[i, 4]
+        mz = load[i, 5]
         for k in range(bptr[i], bptr[i + 1]):
             fx += bentry[k, 0]
             fy += bentry[k, 1]

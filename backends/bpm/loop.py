@@ -41,6 +41,7 @@ from shapematters.backends.bpm.neighbours import (
     csr,
     near_plane,
     near_sphere,
+    split_by_block,
     unbonded,
 )
 
@@ -67,7 +68,7 @@ N_TRACK = 12
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _write(entry, slot, k, f1x, f1y, f1z, m1x, m1y, m1z, m2x, m2y, m2z):
-    """Store an interaction's action on its two particles in their CSR entries."""
+    """Store a cross-block interaction's action on its two particles in their CSR entries."""
     a = slot[k, 0]
     entry[a, 0] = f1x
     entry[a, 1] = f1y
@@ -85,17 +86,39 @@ def _write(entry, slot, k, f1x, f1y, f1z, m1x, m1y, m1z, m2x, m2y, m2z):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _contact(pos, vel, angvel, radius, i, j, shear, touching, slot, entry, energy, k, kn_c, ks_c,
-             mu, dt, want_energy):
-    """Frictional contact of pair (i, j) kept in row k of shear/touching/slot/energy."""
+def _add(load, i, j, f1x, f1y, f1z, m1x, m1y, m1z, m2x, m2y, m2z):
+    """Add a block-internal interaction's action to the loads of its two particles."""
+    load[i, 0] += f1x
+    load[i, 1] += f1y
+    load[i, 2] += f1z
+    load[i, 3] += m1x
+    load[i, 4] += m1y
+    load[i, 5] += m1z
+    load[j, 0] -= f1x
+    load[j, 1] -= f1y
+    load[j, 2] -= f1z
+    load[j, 3] += m2x
+    load[j, 4] += m2y
+    load[j, 5] += m2z
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _contact(pos, vel, angvel, radius, i, j, shear, touching, energy, k, direct, load, entry,
+             slot, s, kn_c, ks_c, mu, dt, want_energy):
+    """Frictional contact of pair (i, j) kept in row k of shear/touching/energy.
+
+    ``direct``: add its action to ``load``; else write it to the cross entries
+    ``slot[s]`` of ``entry``.
+    """
     res = frictional_contact(
         pos[i, 0], pos[i, 1], pos[i, 2], pos[j, 0], pos[j, 1], pos[j, 2], radius[i], radius[j],
         vel[i, 0], vel[i, 1], vel[i, 2], vel[j, 0], vel[j, 1], vel[j, 2],
         angvel[i, 0], angvel[i, 1], angvel[i, 2], angvel[j, 0], angvel[j, 1], angvel[j, 2],
         shear[k, 0], shear[k, 1], shear[k, 2], kn_c, ks_c, mu, dt)
     if not res[0]:
-        if touching[k] != 0:  # it just separated: clear once, the entries stay zero
-            _write(entry, slot, k, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        if touching[k] != 0:  # it just separated: clear once (cross entries stay zero)
+            if not direct:
+                _write(entry, slot, s, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
             shear[k, 0] = 0.0
             shear[k, 1] = 0.0
             shear[k, 2] = 0.0
@@ -104,8 +127,11 @@ def _contact(pos, vel, angvel, radius, i, j, shear, touching, slot, entry, energ
             energy[k] = 0.0
         return
     touching[k] = 1
-    _write(entry, slot, k, res[1], res[2], res[3], res[4], res[5], res[6], res[7], res[8],
-           res[9])
+    if direct:
+        _add(load, i, j, res[1], res[2], res[3], res[4], res[5], res[6], res[7], res[8], res[9])
+    else:
+        _write(entry, slot, s, res[1], res[2], res[3], res[4], res[5], res[6], res[7], res[8],
+               res[9])
     shear[k, 0] = res[10]
     shear[k, 1] = res[11]
     shear[k, 2] = res[12]
@@ -113,27 +139,23 @@ def _contact(pos, vel, angvel, radius, i, j, shear, touching, slot, entry, energ
         energy[k] = res[13]
 
 
-@njit(cache=True, parallel=True, error_model="numpy")
-def interaction_forces(P, B, C, par, step, want_energy, nchunks):
-    """Pass 1: forces of every bond and every unbonded candidate contact (module docstring).
+@njit(cache=True, error_model="numpy")
+def _bonds(P, B, par, step, want_energy, lo, hi, direct, p_end, buf, lane_bond, lane_pos):
+    """Forces of bonds lo:hi of the block's list (``direct``) or of the cross list.
 
-    An intact bond applies the BrittleBeam law and is tested against the break
-    criterion; a bond broken in an earlier step acts as the frictional contact
-    of its pair.  Intact bonds go through the SIMD kernel
-    (:func:`~shapematters.backends.bpm.bondlaw.brittle_beam_lanes`) in blocks of
-    LANES; a lane whose angles are too large for its series is recomputed with
-    the scalar kernel.
+    direct: positions s are bond indices; bonds whose upper particle is at or
+    beyond ``p_end`` (cross-block) are skipped, the others add to ``P.load``.
+    Cross: position s holds bond ``B.cross[s]``, whose action goes to its cross
+    entries ``B.xslot[s]``.  Intact bonds go through the SIMD kernel in blocks
+    of LANES; a lane whose angles are too large for its series is recomputed
+    with the scalar kernel.
     """
-    # Unpack every array first: Numba loses writes made through tuple attributes in a prange.
-    pos, quat, vel, angvel, radius = P.pos, P.quat, P.vel, P.angvel, P.radius
+    pos, quat, vel, angvel, radius, load = P.pos, P.quat, P.vel, P.angvel, P.radius, P.load
     b_i, b_j, b_d0, b_rest, b_state = B.i, B.j, B.d0, B.rest, B.state
-    b_len, b_inv_len = B.length0, B.inv_length0
-    b_slot, b_entry, b_shear, b_touch, b_energy = B.slot, B.entry, B.shear, B.touching, B.energy
+    b_len, b_inv_len, b_cross = B.length0, B.inv_length0, B.cross
+    b_xslot, b_xentry, b_shear, b_touch, b_energy = B.xslot, B.xentry, B.shear, B.touching, \
+        B.energy
     b_at, b_sigma, b_tau = B.broken_at, B.broken_sigma, B.broken_tau
-    c_i, c_j, c_shear, c_touch = C.i, C.j, C.shear, C.touching
-    c_slot, c_entry, c_energy = C.slot, C.entry, C.energy
-    m = b_i.shape[0]
-    npair = c_i.shape[0]
     youngs = par[S.E_BOND]
     shear_mod = par[S.G_BOND]
     c_kr = 0.25 * math.pi * youngs
@@ -148,114 +170,171 @@ def interaction_forces(P, B, C, par, step, want_energy, nchunks):
     ks_c = par[S.KS_CONTACT]
     mu = par[S.MU]
     dt = par[S.DT]
-    for c in prange(nchunks):
+    s = lo
+    while s < hi:
+        nl = 0
+        while nl < LANES and s < hi:
+            b = s if direct else b_cross[s]
+            i = b_i[b]
+            j = b_j[b]
+            if direct and max(i, j) >= p_end:
+                s += 1
+                continue
+            if b_state[b] < step:
+                _contact(pos, vel, angvel, radius, i, j, b_shear, b_touch, b_energy, b, direct,
+                         load, b_xentry, b_xslot, s, kn_c, ks_c, mu, dt, want_energy)
+                s += 1
+                continue
+            lane_bond[nl] = b
+            lane_pos[nl] = s
+            d0 = b_len[b]
+            d3 = d0 * d0 * d0
+            buf[0 * LANES + nl] = pos[i, 0]
+            buf[1 * LANES + nl] = pos[i, 1]
+            buf[2 * LANES + nl] = pos[i, 2]
+            buf[3 * LANES + nl] = pos[j, 0]
+            buf[4 * LANES + nl] = pos[j, 1]
+            buf[5 * LANES + nl] = pos[j, 2]
+            buf[6 * LANES + nl] = quat[i, 0]
+            buf[7 * LANES + nl] = quat[i, 1]
+            buf[8 * LANES + nl] = quat[i, 2]
+            buf[9 * LANES + nl] = quat[i, 3]
+            buf[10 * LANES + nl] = quat[j, 0]
+            buf[11 * LANES + nl] = quat[j, 1]
+            buf[12 * LANES + nl] = quat[j, 2]
+            buf[13 * LANES + nl] = quat[j, 3]
+            buf[14 * LANES + nl] = b_d0[b, 0]
+            buf[15 * LANES + nl] = b_d0[b, 1]
+            buf[16 * LANES + nl] = b_d0[b, 2]
+            buf[17 * LANES + nl] = radius[i]
+            buf[18 * LANES + nl] = radius[j]
+            buf[19 * LANES + nl] = b_rest[b]
+            buf[20 * LANES + nl] = c_kr * d0
+            buf[21 * LANES + nl] = c_ks * d0
+            buf[22 * LANES + nl] = c_kb * d3
+            buf[23 * LANES + nl] = c_kt * d3
+            nl += 1
+            s += 1
+        if nl == 0:
+            break
+        for l in range(nl, LANES):  # pad with a copy of lane 0 (results unused)
+            for r in range(LANE_INPUTS):
+                buf[r * LANES + l] = buf[r * LANES]
+        brittle_beam_lanes(buf)
+        for l in range(nl):
+            e = lane_bond[l]
+            if buf[37 * LANES + l] != 0.0:
+                f1x = buf[24 * LANES + l]
+                f1y = buf[25 * LANES + l]
+                f1z = buf[26 * LANES + l]
+                m1x = buf[27 * LANES + l]
+                m1y = buf[28 * LANES + l]
+                m1z = buf[29 * LANES + l]
+                m2x = buf[30 * LANES + l]
+                m2y = buf[31 * LANES + l]
+                m2z = buf[32 * LANES + l]
+                fn = buf[33 * LANES + l]
+                fs = buf[34 * LANES + l]
+                mb = buf[35 * LANES + l]
+                mt = buf[36 * LANES + l]
+            else:  # large angles: the exact scalar kernel
+                res = brittle_beam(
+                    buf[0 * LANES + l], buf[1 * LANES + l], buf[2 * LANES + l],
+                    buf[3 * LANES + l], buf[4 * LANES + l], buf[5 * LANES + l],
+                    buf[6 * LANES + l], buf[7 * LANES + l], buf[8 * LANES + l],
+                    buf[9 * LANES + l], buf[10 * LANES + l], buf[11 * LANES + l],
+                    buf[12 * LANES + l], buf[13 * LANES + l], buf[14 * LANES + l],
+                    buf[15 * LANES + l], buf[16 * LANES + l], buf[17 * LANES + l],
+                    buf[18 * LANES + l], buf[19 * LANES + l], buf[20 * LANES + l],
+                    buf[21 * LANES + l], buf[22 * LANES + l], buf[23 * LANES + l],
+                )
+                f1x, f1y, f1z, m1x, m1y, m1z, m2x, m2y, m2z, fn, fs, mb, mt = res
+            i = b_i[e]
+            j = b_j[e]
+            if direct:
+                _add(load, i, j, f1x, f1y, f1z, m1x, m1y, m1z, m2x, m2y, m2z)
+            else:
+                _write(b_xentry, b_xslot, lane_pos[l], f1x, f1y, f1z, m1x, m1y, m1z, m2x, m2y,
+                       m2z)
+            inv_l = b_inv_len[e]
+            if want_energy:
+                kr = buf[20 * LANES + l]
+                ks = buf[21 * LANES + l]
+                kb = buf[22 * LANES + l]
+                kt = buf[23 * LANES + l]
+                b_energy[e] = 0.5 * (fn * fn / kr + fs * fs / ks + mt * mt / kt
+                                     + mb * mb / kb)
+            inv_a = inv_l * inv_l
+            sigma = (fn * c_fn + mb * c_mb * inv_l) * inv_a
+            tau = (fs * c_fs + mt * c_mt * inv_l) * inv_a
+            if sigma > 1.0 or tau > 1.0 - sigma:
+                b_state[e] = step
+                w2 = radius[j] / (radius[i] + radius[j])
+                b_at[e, 0] = pos[j, 0] + w2 * (pos[i, 0] - pos[j, 0])
+                b_at[e, 1] = pos[j, 1] + w2 * (pos[i, 1] - pos[j, 1])
+                b_at[e, 2] = pos[j, 2] + w2 * (pos[i, 2] - pos[j, 2])
+                b_sigma[e] = sigma
+                b_tau[e] = tau
+                # a cross bond's entries hold this step's beam force: flag the pair touching
+                # so that the contact law clears them next step if the particles are apart
+                b_touch[e] = 1
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
+def interaction_forces(P, B, C, par, step, want_energy):
+    """Pass 1: forces of every bond and every unbonded candidate contact (module docstring).
+
+    The particles (in Morton order) are cut into ``nblk`` contiguous blocks
+    (:func:`~shapematters.backends.bpm.state.block_count`).  Task t of the
+    parallel loop (i) zeroes the loads of block t and adds to them, directly,
+    the interactions whose two particles are both in block t, in bond then
+    pair order; and (ii) computes its share of the cross-block interactions
+    and writes their action into per-particle CSR entries, which the
+    integrator adds after the load.  No two tasks write the same memory, and
+    every particle's sum runs in an order fixed by the packing alone, so the
+    result has the same bits on any number of threads.
+
+    An intact bond applies the BrittleBeam law and is tested against the break
+    criterion; a bond broken in an earlier step acts as the frictional contact
+    of its pair.
+    """
+    # Unpack every array first: Numba loses writes made through tuple attributes in a prange.
+    pos, vel, angvel, radius, load = P.pos, P.vel, P.angvel, P.radius, P.load
+    block_start = P.block_start
+    c_i, c_j, c_shear, c_touch, c_energy = C.i, C.j, C.shear, C.touching, C.energy
+    c_block, c_cross, c_xslot, c_xentry = C.block_ptr, C.cross, C.xslot, C.xentry
+    b_block = B.block_ptr
+    nblk = block_start.shape[0] - 1
+    mx = B.cross.shape[0]
+    px = c_cross.shape[0]
+    kn_c = par[S.KN_CONTACT]
+    ks_c = par[S.KS_CONTACT]
+    mu = par[S.MU]
+    dt = par[S.DT]
+    for t in prange(nblk):
         buf = np.empty(LANE_ROWS * LANES)
         lane_bond = np.empty(LANES, dtype=np.int64)
-        b = (c * m) // nchunks
-        hi = ((c + 1) * m) // nchunks
-        while b < hi:
-            nl = 0
-            while nl < LANES and b < hi:
-                i = b_i[b]
-                j = b_j[b]
-                if b_state[b] < step:
-                    _contact(pos, vel, angvel, radius, i, j, b_shear, b_touch, b_slot, b_entry,
-                             b_energy, b, kn_c, ks_c, mu, dt, want_energy)
-                    b += 1
-                    continue
-                lane_bond[nl] = b
-                d0 = b_len[b]
-                d3 = d0 * d0 * d0
-                buf[0 * LANES + nl] = pos[i, 0]
-                buf[1 * LANES + nl] = pos[i, 1]
-                buf[2 * LANES + nl] = pos[i, 2]
-                buf[3 * LANES + nl] = pos[j, 0]
-                buf[4 * LANES + nl] = pos[j, 1]
-                buf[5 * LANES + nl] = pos[j, 2]
-                buf[6 * LANES + nl] = quat[i, 0]
-                buf[7 * LANES + nl] = quat[i, 1]
-                buf[8 * LANES + nl] = quat[i, 2]
-                buf[9 * LANES + nl] = quat[i, 3]
-                buf[10 * LANES + nl] = quat[j, 0]
-                buf[11 * LANES + nl] = quat[j, 1]
-                buf[12 * LANES + nl] = quat[j, 2]
-                buf[13 * LANES + nl] = quat[j, 3]
-                buf[14 * LANES + nl] = b_d0[b, 0]
-                buf[15 * LANES + nl] = b_d0[b, 1]
-                buf[16 * LANES + nl] = b_d0[b, 2]
-                buf[17 * LANES + nl] = radius[i]
-                buf[18 * LANES + nl] = radius[j]
-                buf[19 * LANES + nl] = b_rest[b]
-                buf[20 * LANES + nl] = c_kr * d0
-                buf[21 * LANES + nl] = c_ks * d0
-                buf[22 * LANES + nl] = c_kb * d3
-                buf[23 * LANES + nl] = c_kt * d3
-                nl += 1
-                b += 1
-            if nl == 0:
-                break
-            for l in range(nl, LANES):  # pad with a copy of lane 0 (results unused)
-                for r in range(LANE_INPUTS):
-                    buf[r * LANES + l] = buf[r * LANES]
-            brittle_beam_lanes(buf)
-            for l in range(nl):
-                e = lane_bond[l]
-                if buf[37 * LANES + l] != 0.0:
-                    f1x = buf[24 * LANES + l]
-                    f1y = buf[25 * LANES + l]
-                    f1z = buf[26 * LANES + l]
-                    m1x = buf[27 * LANES + l]
-                    m1y = buf[28 * LANES + l]
-                    m1z = buf[29 * LANES + l]
-                    m2x = buf[30 * LANES + l]
-                    m2y = buf[31 * LANES + l]
-                    m2z = buf[32 * LANES + l]
-                    fn = buf[33 * LANES + l]
-                    fs = buf[34 * LANES + l]
-                    mb = buf[35 * LANES + l]
-                    mt = buf[36 * LANES + l]
-                else:  # large angles: the exact scalar kernel
-                    res = brittle_beam(
-                        buf[0 * LANES + l], buf[1 * LANES + l], buf[2 * LANES + l],
-                        buf[3 * LANES + l], buf[4 * LANES + l], buf[5 * LANES + l],
-                        buf[6 * LANES + l], buf[7 * LANES + l], buf[8 * LANES + l],
-                        buf[9 * LANES + l], buf[10 * LANES + l], buf[11 * LANES + l],
-                        buf[12 * LANES + l], buf[13 * LANES + l], buf[14 * LANES + l],
-                        buf[15 * LANES + l], buf[16 * LANES + l], buf[17 * LANES + l],
-                        buf[18 * LANES + l], buf[19 * LANES + l], buf[20 * LANES + l],
-                        buf[21 * LANES + l], buf[22 * LANES + l], buf[23 * LANES + l],
-                    )
-                    f1x, f1y, f1z, m1x, m1y, m1z, m2x, m2y, m2z, fn, fs, mb, mt = res
-                _write(b_entry, b_slot, e, f1x, f1y, f1z, m1x, m1y, m1z, m2x, m2y, m2z)
-                inv_l = b_inv_len[e]
-                if want_energy:
-                    kr = buf[20 * LANES + l]
-                    ks = buf[21 * LANES + l]
-                    kb = buf[22 * LANES + l]
-                    kt = buf[23 * LANES + l]
-                    b_energy[e] = 0.5 * (fn * fn / kr + fs * fs / ks + mt * mt / kt
-                                         + mb * mb / kb)
-                inv_a = inv_l * inv_l
-                sigma = (fn * c_fn + mb * c_mb * inv_l) * inv_a
-                tau = (fs * c_fs + mt * c_mt * inv_l) * inv_a
-                if sigma > 1.0 or tau > 1.0 - sigma:
-                    i = b_i[e]
-                    j = b_j[e]
-                    b_state[e] = step
-                    w2 = radius[j] / (radius[i] + radius[j])
-                    b_at[e, 0] = pos[j, 0] + w2 * (pos[i, 0] - pos[j, 0])
-                    b_at[e, 1] = pos[j, 1] + w2 * (pos[i, 1] - pos[j, 1])
-                    b_at[e, 2] = pos[j, 2] + w2 * (pos[i, 2] - pos[j, 2])
-                    b_sigma[e] = sigma
-                    b_tau[e] = tau
-                    # its entries hold this step's beam force: flag the pair touching so that
-                    # the contact law clears them next step if the particles are apart
-                    b_touch[e] = 1
-        lo = (c * npair) // nchunks
-        hi = ((c + 1) * npair) // nchunks
-        for q in range(lo, hi):
-            _contact(pos, vel, angvel, radius, c_i[q], c_j[q], c_shear, c_touch, c_slot, c_entry,
-                     c_energy, q, kn_c, ks_c, mu, dt, want_energy)
+        lane_pos = np.empty(LANES, dtype=np.int64)
+        p_lo = block_start[t]
+        p_end = block_start[t + 1]
+        for p in range(p_lo, p_end):
+            for r in range(6):
+                load[p, r] = 0.0
+        # (i) block-internal bonds, then block-internal contacts, added directly
+        _bonds(P, B, par, step, want_energy, b_block[t], b_block[t + 1], True, p_end, buf,
+               lane_bond, lane_pos)
+        for q in range(c_block[t], c_block[t + 1]):
+            j = c_j[q]
+            if j < p_end:
+                _contact(pos, vel, angvel, radius, c_i[q], j, c_shear, c_touch, c_energy, q,
+                         True, load, c_xentry, c_xslot, q, kn_c, ks_c, mu, dt, want_energy)
+        # (ii) this task's share of the cross-block interactions, into their entries
+        _bonds(P, B, par, step, want_energy, (t * mx) // nblk, ((t + 1) * mx) // nblk, False,
+               0, buf, lane_bond, lane_pos)
+        for s in range((t * px) // nblk, ((t + 1) * px) // nblk):
+            q = c_cross[s]
+            _contact(pos, vel, angvel, radius, c_i[q], c_j[q], c_shear, c_touch, c_energy, q,
+                     False, load, c_xentry, c_xslot, s, kn_c, ks_c, mu, dt, want_energy)
 
 
 @njit(cache=True)
@@ -361,8 +440,9 @@ def rebuild(P, B, C, body, par, flag):
     pi = ai[keep]
     pj = aj[keep]
     shear = carry_history(C.i, C.j, C.shear, pi, pj)
-    ptr, edge, slot = csr(n, pi, pj)
     npair = pi.shape[0]
+    block_ptr, cross = split_by_block(pi, pj, P.block_start)
+    xptr, _, xslot = csr(n, pi[cross], pj[cross])
     empty = np.zeros(0, dtype=np.int64)
     top = near_plane(P.pos, P.radius, body[S.TOP_Z], 1, skin) if flag[S.HAS_TOP] != 0 else empty
     bottom = (near_plane(P.pos, P.radius, body[S.BOT_Z], -1, skin) if flag[S.HAS_BOT] != 0
@@ -382,8 +462,8 @@ def rebuild(P, B, C, body, par, flag):
     body[S.REF_BALL_X] = body[S.BALL_X]
     body[S.REF_BALL_Y] = body[S.BALL_Y]
     body[S.REF_BALL_Z] = body[S.BALL_Z]
-    return S.Contacts(pi, pj, shear, touching, np.zeros(npair), ptr, edge, slot,
-                      np.zeros((2 * npair, 6)), top, bottom, ball)
+    return S.Contacts(pi, pj, shear, touching, np.zeros(npair), block_ptr, cross, xptr, xslot,
+                      np.zeros((2 * cross.shape[0], 6)), top, bottom, ball)
 
 
 @njit(cache=True)
@@ -420,8 +500,8 @@ def _needs_rebuild(worst2, P, body, par, flag):
 
 
 @njit(cache=True)
-def run_chunk(P, B, C, body, par, flag, track, hist, n_rec, step, step_end, nchunks,
-              snap_strain, snap_meta, peak_strain, post_frac, post_strain, post_meta):
+def run_chunk(P, B, C, body, par, flag, track, hist, n_rec, step, step_end, snap_strain,
+              snap_meta, peak_strain, post_frac, post_strain, post_meta):
     """Advance from ``step`` to at most ``step_end``; returns (C, step, n_rec, status).
 
     Stops early when a stop rule fires (status DONE), the history buffer is
@@ -440,7 +520,7 @@ def run_chunk(P, B, C, body, par, flag, track, hist, n_rec, step, step_end, nchu
         if record and n_rec >= hist.shape[0]:
             status = S.STATUS_BUFFER
             break
-        interaction_forces(P, B, C, par, step, record, nchunks)
+        interaction_forces(P, B, C, par, step, record)
         e_walls = walls_and_ball(P, C, body, par, flag)
         if static:
             force = 0.5 * (body[S.F_TOP] + body[S.F_BOT])

@@ -236,3 +236,38 @@ def near_sphere(pos, radius, cx, cy, cz, big_radius, skin):
             out[count] = i
             count += 1
     return out[:count].copy()
+
+
+@njit(cache=True)
+def split_by_block(first, second, block_start):
+    """Block ranges and cross-block list of edges sorted by their lower end.
+
+    Edge e joins ``first[e]`` and ``second[e]``; edges must be sorted by
+    ``min(first, second)``.  Returns ``(block_ptr, cross)``: the edges whose lower
+    end lies in block t (particles ``block_start[t]:block_start[t + 1]``) are
+    ``block_ptr[t]:block_ptr[t + 1]``, and ``cross`` lists, in increasing order,
+    the edges whose two ends are in different blocks.
+    """
+    m = first.shape[0]
+    nblk = block_start.shape[0] - 1
+    block_ptr = np.zeros(nblk + 1, dtype=np.int64)
+    cross = np.empty(m, dtype=np.int64)
+    count = 0
+    t = 0
+    for e in range(m):
+        lo = min(first[e], second[e])
+        hi = max(first[e], second[e])
+        while lo >= block_start[t + 1]:
+            t += 1
+            block_ptr[t] = e
+        if hi >= block_start[t + 1]:
+            cross[count] = e
+            count += 1
+    for u in range(t + 1, nblk + 1):
+        block_ptr[u] = m
+    return block_ptr, cross[:count].copy()
+
+
+def block_starts(n: int, nblk: int) -> np.ndarray:
+    """First particle of each of nblk equal contiguous blocks of n particles, and n."""
+    return (np.arange(nblk + 1, dtype=np.int64) * n) // nblk

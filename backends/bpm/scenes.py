@@ -55,7 +55,7 @@ from shapematters.backends.bpm.bondlaw import (
     wall_stiffness,
 )
 from shapematters.backends.bpm.contact import HERTZ, LINEAR, hertz_constant, hertz_impact
-from shapematters.backends.bpm.neighbours import csr, morton_order
+from shapematters.backends.bpm.neighbours import block_starts, csr, morton_order, split_by_block
 from shapematters.backends.bpm.timestep import critical_time_step
 from shapematters.backends.result import Result
 from shapematters.errors import InputError, SetupError, StabilityError
@@ -127,12 +127,11 @@ def parse_snapshot_labels(labels) -> tuple[list[float], list[float], bool, bool]
 class Simulation:
     """One run of one specimen on the built-in engine (internal; use NumbaBackend)."""
 
-    def __init__(self, specimen, material, options: EngineOptions, nchunks: int,
+    def __init__(self, specimen, material, options: EngineOptions,
                  density_scaling: float = 1.0):
         self.specimen = specimen
         self.material = material
         self.options = options
-        self.nchunks = int(nchunks)
         centres = specimen.centres_m
         radii = specimen.radii_m
         r_mean = float(radii.mean())
@@ -146,10 +145,13 @@ class Simulation:
         inertia = 0.4 * mass * radius**2
         quat = np.zeros((n, 4))
         quat[:, 0] = 1.0
+        nblk = S.block_count(n)
+        block_start = block_starts(n, nblk)
         self.P = S.Particles(pos=pos, vel=np.zeros((n, 3)), quat=quat, angvel=np.zeros((n, 3)),
                              radius=radius, inv_mass=1.0 / mass, inv_inertia=1.0 / inertia,
                              pos_ref=pos.copy(), extra_force=np.zeros((n, 3)),
-                             kinetic=np.zeros(n))
+                             kinetic=np.zeros(n), load=np.zeros((n, 6)),
+                             block_start=block_start)
         self.mass = mass
         # bonds: particle 1 is the specimen's first column (ESyS's interaction order);
         # sorted by their lower internal index for locality
@@ -163,13 +165,16 @@ class Simulation:
         touching = radius[bi] + radius[bj]
         rest = touching.copy() if options.rest_length == "sum_of_radii" else length.copy()
         m = len(bi)
-        ptr, edge, slot = csr(n, bi, bj)
+        ptr, edge, _ = csr(n, bi, bj)
+        block_ptr, cross = split_by_block(bi, bj, block_start)
+        xptr, _, xslot = csr(n, bi[cross], bj[cross])
         self.B = S.Bonds(i=bi, j=bj, d0=d0, length0=length, inv_length0=1.0 / length,
                          rest=rest, state=np.full(m, S.INTACT, np.int64),
                          broken_at=np.zeros((m, 3)), broken_sigma=np.zeros(m),
                          broken_tau=np.zeros(m), shear=np.zeros((m, 3)),
                          touching=np.zeros(m, np.uint8), energy=np.zeros(m), ptr=ptr, edge=edge,
-                         slot=slot, entry=np.zeros((2 * m, 6)))
+                         block_ptr=block_ptr, cross=cross, xptr=xptr, xslot=xslot,
+                         xentry=np.zeros((2 * len(cross), 6)))
         self.prestrain = (length - rest) / rest
         self.break_strain = bond_break_strain(material)
         self.body = np.zeros(S.N_BODY)
@@ -193,7 +198,7 @@ class Simulation:
         self.flag[S.WALL_LAW] = LINEAR
         self.flag[S.STOP_RULES] = 1
         self.flag[S.REST_MODE] = REST_LENGTHS.index(options.rest_length)
-        self.C = S.empty_contacts(n)
+        self.C = S.empty_contacts(n, nblk)
         self.step = 0
         self.n_rec = 0
         self.hist = np.zeros((0, L.N_HIST))
@@ -377,7 +382,7 @@ class Simulation:
             end = min(self.step + self.options.chunk_steps, limit)
             self.C, self.step, self.n_rec, status = L.run_chunk(
                 self.P, self.B, self.C, self.body, self.par, self.flag, self.track, self.hist,
-                self.n_rec, self.step, end, self.nchunks, self.snap_strain, self.snap_meta,
+                self.n_rec, self.step, end, self.snap_strain, self.snap_meta,
                 self.peak_strain, self.post_frac, self.post_strain, self.post_meta)
             if status == S.STATUS_BUFFER:
                 self.hist = np.concatenate([self.hist, np.zeros_like(self.hist)])

@@ -4,7 +4,11 @@ Everything the compiled time loop touches is a NumPy array (SI units) held in
 one of three named tuples, so that a whole run is one call into Numba.
 Particles are stored in a Morton (Z-curve) order for memory locality; the
 permutations back to the specimen's particle and bond order are kept by
-:class:`~shapematters.backends.bpm.scenes.Simulation`.
+:class:`~shapematters.backends.bpm.scenes.Simulation`.  The Morton order is cut
+into :func:`block_count` contiguous blocks: the force pass adds the
+interactions inside a block straight into the particles' ``load`` and writes
+the cross-block ones into per-particle entries (see
+:func:`~shapematters.backends.bpm.loop.interaction_forces`).
 
 Rigid bodies (platens, rod, ball) are scalars in the float array ``body``
 (indices below); loop switches and constants are in the float array ``par``
@@ -28,6 +32,8 @@ Particles = namedtuple("Particles", [
     "pos_ref",      # (n, 3) positions at the last neighbour-list build
     "extra_force",  # (n, 3) N, forces from walls and the ball (this step)
     "kinetic",      # (n,) J, kinetic energy at the last recorded step
+    "load",         # (n, 6) N and N m, force and moment of the block-internal interactions
+    "block_start",  # (nblk + 1,) int64, particles of block t are block_start[t]:block_start[t+1]
 ])
 
 Bonds = namedtuple("Bonds", [
@@ -43,9 +49,12 @@ Bonds = namedtuple("Bonds", [
     "shear",        # (m, 3) N, shear force of the frictional contact of a broken bond
     "touching",     # (m,) uint8, a broken bond's pair is in contact
     "energy",       # (m,) J (recorded steps)
-    "ptr", "edge",  # CSR particle -> its bonds: entries ptr[p]:ptr[p+1], edge = bond index
-    "slot",         # (m, 2) entry of the bond in the CSR lists of i and of j
-    "entry",        # (2m, 6) force and moment of each CSR entry on its particle (this step)
+    "ptr", "edge",  # CSR particle -> its bonds: ptr[p]:ptr[p+1], edge = bond index
+    "block_ptr",    # (nblk + 1,) bonds whose lower particle is in block t: block_ptr[t]:[t+1]
+    "cross",        # (mx,) cross-block bonds (their two particles in different blocks)
+    "xptr",         # (n + 1,) CSR particle -> its cross-bond entries
+    "xslot",        # (mx, 2) entry of cross bond cross[q] in the CSR lists of i and of j
+    "xentry",       # (2 mx, 6) force and moment of each cross entry on its particle (this step)
 ])
 
 Contacts = namedtuple("Contacts", [
@@ -53,7 +62,8 @@ Contacts = namedtuple("Contacts", [
     "shear",        # (p, 3) N, stored shear force (on i)
     "touching",     # (p,) uint8, 1 when the contact acted this step
     "energy",       # (p,) J (recorded steps)
-    "ptr", "edge", "slot", "entry",  # as Bonds (entries are zero when not touching)
+    "block_ptr",    # (nblk + 1,) pairs whose particle i is in block t (pairs are sorted by i)
+    "cross", "xptr", "xslot", "xentry",  # as Bonds (entries are zero when not touching)
     "top", "bottom", "ball",  # candidate particles of the top wall, bottom wall, ball
 ])
 
@@ -136,13 +146,26 @@ STATUS_RUNAWAY = 3
 STATUS_BUFFER = 4
 
 
-def empty_contacts(n: int) -> Contacts:
-    """A contact set with no pairs for n particles."""
+def empty_contacts(n: int, nblk: int) -> Contacts:
+    """A contact set with no pairs for n particles in nblk blocks."""
     zi = np.zeros(0, dtype=np.int64)
     return Contacts(i=zi, j=zi.copy(), shear=np.zeros((0, 3)), touching=np.zeros(0, np.uint8),
-                    energy=np.zeros(0), ptr=np.zeros(n + 1, dtype=np.int64), edge=zi.copy(),
-                    slot=np.zeros((0, 2), dtype=np.int64), entry=np.zeros((0, 6)),
+                    energy=np.zeros(0), block_ptr=np.zeros(nblk + 1, dtype=np.int64),
+                    cross=zi.copy(), xptr=np.zeros(n + 1, dtype=np.int64),
+                    xslot=np.zeros((0, 2), dtype=np.int64), xentry=np.zeros((0, 6)),
                     top=zi.copy(), bottom=zi.copy(), ball=zi.copy())
+
+
+def block_count(n: int) -> int:
+    """Number of particle blocks of the force pass: a power of two from 8 to 64, ~n / 1000.
+
+    A function of n only (never of the thread count), so that the order in which
+    forces are summed, hence every bit of the result, is the same on any number
+    of threads.
+    """
+    if n <= 0:
+        return 1
+    return int(min(64, max(8, 2 ** round(np.log2(max(n, 1) / 1000.0)))))
 
 
 def nbytes(*tuples) -> int:
