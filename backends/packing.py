@@ -101,9 +101,13 @@ D20 x H10 flat, 18 ac. 16251    2.52   8.7e-10     255      0.050     0.054
 ("disk" is the library's Brazilian disk, h0 = D = 20 mm; the rocks are the
 specimen library's; the flat disk stands on its face, h0 = 10 mm, seed 0.)
 The gap before closing is in mean radii.  The flat disk packs in 12.3 s
-against version 1's 10.9 s in the same run (1.13x; 9.5-10 s when the
-machine is idle).  Bonds per particle are below the target 2.4 on coarse
-packings because of the surface: there the selection reaches its cap.
+against version 1's 10.9 s in the same run (1.13x; 1.26x in a second run,
+24.5 s against 19.4 s at load 10; version 1 took 10 s on the idle machine).
+Bonds per particle are below the target 2.4 on coarse packings because of
+the surface: there the selection reaches its cap.  With ``radius_ratio=1``
+the radii cannot move and the closing is slow and often frustrated (a cube
+at 7 across: not converged in 3000 sweeps, 46 of 769 bonds dropped and 35 of
+320 particles removed so that the bonds still touch).
 Version 1 (the same relaxation, bonds within 0.05 mean radii, no closing):
 the flat disk at 41.6 across, 207 211 particles in 2.5 min; a 14 336-face
 generated rock at 12 across, 1 779 particles, in 4 s.
