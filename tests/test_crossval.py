@@ -170,3 +170,46 @@ def test_cli_stores_each_run_and_reuses_it(tmp_path, monkeypatch, capsys):
     with pytest.raises(AssertionError, match="run again"):
         main([*argv[:-4], "--platen-speed", "0.9", "--out", str(out)])
     capsys.readouterr()
+
+
+def test_same_time_step_and_the_fallback_to_an_engines_own(monkeypatch, tmp_path):
+    """Others get the reference's dt; one that refuses it (SetupError) runs with its own."""
+    import toy_backend
+
+    from shapematters import backends
+    from shapematters.backends import Specimen
+
+    class Recording(toy_backend.ToyBackend):
+        name = "recording"
+        seen: list = []
+
+        def _run_static(self, specimen, scene, material, seed):
+            Recording.seen.append(scene.dt_s)
+            return super()._run_static(specimen, scene, material, seed)
+
+    class Picky(toy_backend.ToyBackend):
+        name = "picky"
+
+        def _run_static(self, specimen, scene, material, seed):
+            if scene.dt_s is not None:
+                from shapematters.errors import SetupError
+
+                raise SetupError(f"dt_s = {scene.dt_s} s exceeds the critical time step")
+            return super()._run_static(specimen, scene, material, seed)
+
+    monkeypatch.setattr(toy_backend, "Recording", Recording, raising=False)
+    monkeypatch.setattr(toy_backend, "Picky", Picky, raising=False)
+    for name in ("toy", "recording", "picky"):
+        monkeypatch.setitem(backends.REGISTRY, name, f"toy_backend:{name.title()}Backend"
+                            if name == "toy" else f"toy_backend:{name.title()}")
+    pair = Specimen.from_packing([[0, 0, 0.5], [0, 0, 1.5]], [0.5, 0.5], name="pair")
+    results = crossval.run([pair], backends=("toy", "recording", "picky"), modes=("static",),
+                           show_progress=False)
+    steps = {r.backend: r.provenance["time_step"] for r in results}
+    assert steps["toy"] == "own"
+    assert steps["recording"] == "reference (toy)" and Recording.seen == [1.0]  # toy's dt
+    assert steps["picky"].startswith("own (toy's is above")
+    own = crossval.run([pair], backends=("toy", "recording"), modes=("static",),
+                       show_progress=False, same_time_step=False)
+    assert Recording.seen == [1.0, None]
+    assert {r.provenance["time_step"] for r in own} == {"own"}
