@@ -39,6 +39,7 @@ import signal
 import subprocess
 import tempfile
 import time
+import warnings
 from collections.abc import Mapping, Sequence
 from importlib import resources
 from pathlib import Path
@@ -70,6 +71,10 @@ OPENMPI_ENV = {
     # (4.2 vs 7.3 ms per step, load 9).
     "OMPI_MCA_mpi_yield_when_idle": "1",
 }
+
+
+class EngineLimitationWarning(UserWarning):
+    """The external engine cannot do what the scene asks; what it did instead is stated."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -579,6 +584,13 @@ class ExternalBackend:
         from shapematters.backends.result import Result
 
         self._profile.require()
+        if mode == "static" and getattr(scene, "platen_friction", 0.0) != 0.0:
+            warnings.warn(
+                f"{self.name}: the platens of this engine's driver are frictionless (ESyS-Particle "
+                "2.3.5 has no frictional wall: NRotElasticWall); running with platen_friction=0 "
+                f"instead of {scene.platen_friction}; pass platen_friction=0 to every engine to "
+                "compare like for like", EngineLimitationWarning, stacklevel=4)
+            scene = scene.replace(platen_friction=0.0)
         wall_start = time.perf_counter()
         params, arrays, order = self._template(specimen, mode, scene, material)
         run, write_s = self._launch(params, arrays)

@@ -3,8 +3,16 @@
 One function per output, used by every backend, so that engines differ only in
 their physics, never in how a curve is read.
 
-* F_f (kN): the peak of the measured force (static: mean of the top and bottom
-  platen forces; dynamic: the rod force).
+* F_f (kN): the failure force.  Static: the first crack, the first running
+  maximum of the mean platen force that is followed by a drop of
+  ``FAILURE_DROP`` (5 %) of it and is at least ``FAILURE_LEVEL`` (half) of the
+  largest force of the run (so seating and noise do not count); the largest
+  force if no such drop occurs.  After the first crack a coarse packing under
+  flat platens crushes and reloads, so the later maxima depend on the loading
+  rate; the first crack does not (measured: the disk at 12 particles across
+  gives 1.247, 1.221, 1.218 kN at 0.2, 0.1, 0.05 m/s, while the largest force
+  of the run is 1.46, 1.56, 2.06 kN; benchmarks/platen_speed.py).  Dynamic: the
+  peak of the rod force.
 * sigma_f (MPa) = F_f / h0^2 (the paper, after Jaeger 1967).
 * K_a (kN): slope of force against axial strain eps = du / h0 (du the relative
   displacement of the loading bodies), taken by least squares on the pre-peak
@@ -21,6 +29,10 @@ import numpy as np
 
 #: Fractions of the peak force bounding the pre-peak points used for the stiffness slope.
 STIFFNESS_WINDOW = (0.25, 0.75)
+#: A fall of this fraction below a running maximum marks the first crack (static F_f).
+FAILURE_DROP = 0.05
+#: ... provided that maximum is at least this fraction of the largest force of the run.
+FAILURE_LEVEL = 0.5
 
 
 def peak_force(force: np.ndarray) -> tuple[float, int]:
@@ -32,16 +44,39 @@ def peak_force(force: np.ndarray) -> tuple[float, int]:
     return float(force[index]), index
 
 
+def first_crack(force: np.ndarray, drop: float = FAILURE_DROP,
+                level: float = FAILURE_LEVEL) -> tuple[float, int]:
+    """(value, index) of the first running maximum >= level * max followed by a fall of ``drop``.
+
+    The largest force of the history (:func:`peak_force`) when no such fall occurs.
+    """
+    force = np.asarray(force, dtype=float)
+    top, i_top = peak_force(force)
+    if i_top < 0:
+        return top, i_top
+    best, i_best = -np.inf, -1
+    for i, value in enumerate(force):
+        if not np.isfinite(value):
+            continue
+        if value > best:
+            best, i_best = value, i
+        elif best >= level * top and value < (1.0 - drop) * best:
+            return float(best), i_best
+    return top, i_top
+
+
 def stiffness_slope(strain: np.ndarray, force: np.ndarray,
-                    window: tuple[float, float] = STIFFNESS_WINDOW) -> float:
+                    window: tuple[float, float] = STIFFNESS_WINDOW,
+                    peak: tuple[float, int] | None = None) -> float:
     """Slope dF/d(strain) on the pre-peak points with window[0] F_f <= F <= window[1] F_f.
 
-    Units are those of ``force`` per unit strain.  Returns NaN when fewer than
-    three points fall in the window (a curve too coarse to read).
+    ``peak`` is (F_f, its index), by default the largest force.  Units are those
+    of ``force`` per unit strain.  Returns NaN when fewer than three points fall
+    in the window (a curve too coarse to read).
     """
     strain = np.asarray(strain, dtype=float)
     force = np.asarray(force, dtype=float)
-    f_peak, i_peak = peak_force(force)
+    f_peak, i_peak = peak if peak is not None else peak_force(force)
     if i_peak < 0 or not f_peak > 0:
         return float("nan")
     pre_strain, pre_force = strain[: i_peak + 1], force[: i_peak + 1]
@@ -59,10 +94,12 @@ def stiffness_slope(strain: np.ndarray, force: np.ndarray,
     return float(slope)
 
 
-def paper_outputs(strain: np.ndarray, force_kN: np.ndarray, h0_mm: float) -> dict[str, float]:
-    """The paper's four outputs from a force (kN) vs axial strain (-) history."""
-    f_peak, _ = peak_force(force_kN)
-    k_a = stiffness_slope(strain, force_kN)
+def paper_outputs(strain: np.ndarray, force_kN: np.ndarray, h0_mm: float,
+                  mode: str = "static") -> dict[str, float]:
+    """The paper's four outputs from a force (kN) vs axial strain (-) history of a mode."""
+    peak = first_crack(force_kN) if mode == "static" else peak_force(force_kN)
+    f_peak = peak[0]
+    k_a = stiffness_slope(strain, force_kN, peak=peak)
     # kN / mm^2 = 1e3 N / 1e-6 m^2 = 1e9 Pa = 1e3 MPa = 1 GPa
     return {"peak_force_kN": f_peak,
             "strength_MPa": f_peak / h0_mm**2 * 1e3,

@@ -100,7 +100,7 @@ class Result:
             raise ValueError(f"history lacks columns {missing}")
         history = normalise_history(history)
         outputs = paper_outputs(history["strain"].to_numpy(), history["force_kN"].to_numpy(),
-                                h0_mm)
+                                h0_mm, mode)
         if events is None:
             events = pd.DataFrame({c: pd.Series(dtype=float if c not in ("mode", "bond")
                                                 else object) for c in EVENT_COLUMNS})

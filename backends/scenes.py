@@ -48,6 +48,7 @@ class StaticScene:
     """
 
     platen_speed_m_s: float = 0.05
+    platen_friction: float = 0.3
     ramp_time_fraction: float = 0.1
     ramp_strain: float = 0.02
     local_damping: float = 0.7
@@ -65,6 +66,10 @@ class StaticScene:
                         "max_strain", "dt_safety", "record_every", "max_steps")
         if not 0 <= self.local_damping < 1:
             raise InputError("StaticScene.local_damping must be in [0, 1)")
+        if not (isinstance(self.platen_friction, (int, float)) and
+                0 <= self.platen_friction <= 2):
+            raise InputError("StaticScene.platen_friction must be in [0, 2] (a Coulomb "
+                             f"coefficient; 0 is frictionless), got {self.platen_friction!r}")
         if not 0 < self.stop_fraction < 1:
             raise InputError("StaticScene.stop_fraction must be in (0, 1)")
         if not 0 <= self.ramp_time_fraction <= 1:

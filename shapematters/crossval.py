@@ -154,6 +154,9 @@ def run(specimens: Iterable, backends: Sequence[str] = ("numba", "esys", "yade")
                                          enabled=show_progress):
         fingerprint = specimen.fingerprint()
         overrides = dict((scene_options or {}).get(mode, {}))
+        if mode == "static":
+            # ESyS-Particle has no frictional wall: compare every engine on frictionless platens
+            overrides.setdefault("platen_friction", 0.0)
         time_step = "given" if "dt_s" in overrides else "own"
         ref = done.get((specimen.name, mode, reference))
         if same_time_step and name != reference and "dt_s" not in overrides and ref:

@@ -58,9 +58,9 @@ def gather_and_integrate(P, B, C, dt, gamma, record):
         fx = load[i, 0] + extra[i, 0]
         fy = load[i, 1] + extra[i, 1]
         fz = load[i, 2] + extra[i, 2]
-        mx = load[i, 3]
-        my = load[i, 4]
-        mz = load[i, 5]
+        mx = load[i, 3] + extra[i, 3]
+        my = load[i, 4] + extra[i, 4]
+        mz = load[i, 5] + extra[i, 5]
         for k in range(bptr[i], bptr[i + 1]):
             fx += bentry[k, 0]
             fy += bentry[k, 1]

@@ -337,25 +337,61 @@ def interaction_forces(P, B, C, par, step, want_energy):
                      False, load, c_xentry, c_xslot, s, kn_c, ks_c, mu, dt, want_energy)
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def _wall_friction(P, i, r, side, fn, mu, ks_per_r, dt):
+    """Coulomb friction of particle i on a wall of normal -side z; returns its elastic energy.
+
+    The wall (platen or rod end) touches the particle at ``x_i + side r z``; the
+    tangential force is incremental, ``F_t <- F_t - ks v_c dt`` with ``v_c`` the
+    velocity of the particle's contact point (the walls move only along z) and
+    ``ks = ks_per_r r`` (the particle contacts' ks / kn times the wall's kn),
+    capped at ``mu F_n`` (Cundall & Strack 1979; YADE's and PFC's frictional
+    walls).  It acts at the contact point, so it also exerts the moment
+    ``(side r z) x F_t`` on the particle.
+    """
+    ks = ks_per_r * r
+    wx = P.angvel[i, 0]
+    wy = P.angvel[i, 1]
+    # contact point velocity v + w x (0, 0, side r)
+    vcx = P.vel[i, 0] + side * r * wy
+    vcy = P.vel[i, 1] - side * r * wx
+    fx = P.wall_shear[i, 0] - ks * vcx * dt
+    fy = P.wall_shear[i, 1] - ks * vcy * dt
+    cap = mu * fn
+    size = math.sqrt(fx * fx + fy * fy)
+    if size > cap:
+        scale = cap / size
+        fx *= scale
+        fy *= scale
+    P.wall_shear[i, 0] = fx
+    P.wall_shear[i, 1] = fy
+    P.extra_force[i, 0] += fx
+    P.extra_force[i, 1] += fy
+    # moment (0, 0, side r) x (fx, fy, 0)
+    P.extra_force[i, 3] -= side * r * fy
+    P.extra_force[i, 4] += side * r * fx
+    return 0.5 * (fx * fx + fy * fy) / ks
+
+
 @njit(cache=True)
 def walls_and_ball(P, C, body, par, flag):
     """Pass 2: forces between particles and the rigid bodies; returns their elastic energy."""
     for k in range(C.top.shape[0]):
         i = C.top[k]
-        P.extra_force[i, 0] = 0.0
-        P.extra_force[i, 1] = 0.0
-        P.extra_force[i, 2] = 0.0
+        for c in range(6):
+            P.extra_force[i, c] = 0.0
     for k in range(C.bottom.shape[0]):
         i = C.bottom[k]
-        P.extra_force[i, 0] = 0.0
-        P.extra_force[i, 1] = 0.0
-        P.extra_force[i, 2] = 0.0
+        for c in range(6):
+            P.extra_force[i, c] = 0.0
     for k in range(C.ball.shape[0]):
         i = C.ball[k]
-        P.extra_force[i, 0] = 0.0
-        P.extra_force[i, 1] = 0.0
-        P.extra_force[i, 2] = 0.0
+        for c in range(6):
+            P.extra_force[i, c] = 0.0
     wall_law = flag[S.WALL_LAW]
+    mu_wall = par[S.WALL_MU]
+    ks_ratio = par[S.KS_CONTACT] / par[S.KN_CONTACT]
+    dt = par[S.DT]
     energy = 0.0
     f_top = 0.0
     f_bot = 0.0
@@ -371,6 +407,12 @@ def walls_and_ball(P, C, body, par, flag):
                 P.extra_force[i, 2] -= f
                 f_top += f
                 energy += e
+                if mu_wall > 0.0:
+                    energy += _wall_friction(P, i, r, 1.0, f, mu_wall, ks_ratio * par[S.WALL_K],
+                                             dt)
+            elif mu_wall > 0.0:
+                P.wall_shear[i, 0] = 0.0
+                P.wall_shear[i, 1] = 0.0
     if flag[S.HAS_BOT] != 0:
         z_wall = body[S.BOT_Z]
         for k in range(C.bottom.shape[0]):
@@ -383,6 +425,12 @@ def walls_and_ball(P, C, body, par, flag):
                 P.extra_force[i, 2] += f
                 f_bot += f
                 energy += e
+                if mu_wall > 0.0:
+                    energy += _wall_friction(P, i, r, -1.0, f, mu_wall,
+                                             ks_ratio * par[S.WALL_K], dt)
+            elif mu_wall > 0.0:
+                P.wall_shear[i, 0] = 0.0
+                P.wall_shear[i, 1] = 0.0
     fbx = 0.0
     fby = 0.0
     fbz = 0.0

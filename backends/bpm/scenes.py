@@ -149,7 +149,8 @@ class Simulation:
         block_start = block_starts(n, nblk)
         self.P = S.Particles(pos=pos, vel=np.zeros((n, 3)), quat=quat, angvel=np.zeros((n, 3)),
                              radius=radius, inv_mass=1.0 / mass, inv_inertia=1.0 / inertia,
-                             pos_ref=pos.copy(), extra_force=np.zeros((n, 3)),
+                             pos_ref=pos.copy(), extra_force=np.zeros((n, 6)),
+                             wall_shear=np.zeros((n, 3)),
                              kinetic=np.zeros(n), load=np.zeros((n, 6)),
                              block_start=block_start)
         self.mass = mass
@@ -228,6 +229,7 @@ class Simulation:
         self.track[L.T_BOT0] = self.body[S.BOT_Z]
         self.par[S.DAMPING] = scene.local_damping
         self.par[S.PLATEN_SPEED] = scene.platen_speed_m_s
+        self.par[S.WALL_MU] = scene.platen_friction
         self.par[S.RAMP_TIME] = (scene.ramp_time_fraction * scene.ramp_strain * h0
                                  / scene.platen_speed_m_s)
         self.par[S.STOP_FRACTION] = scene.stop_fraction

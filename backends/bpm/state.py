@@ -30,7 +30,8 @@ Particles = namedtuple("Particles", [
     "inv_mass",     # (n,) 1/kg  (density scaling included)
     "inv_inertia",  # (n,) 1/(kg m^2), sphere I = 2/5 m r^2
     "pos_ref",      # (n, 3) positions at the last neighbour-list build
-    "extra_force",  # (n, 3) N, forces from walls and the ball (this step)
+    "extra_force",  # (n, 6) N and N m, force and moment from walls and the ball (this step)
+    "wall_shear",   # (n, 3) N, stored tangential (Coulomb) force of the wall the particle touches
     "kinetic",      # (n,) J, kinetic energy at the last recorded step
     "load",         # (n, 6) N and N m, force and moment of the block-internal interactions
     "block_start",  # (nblk + 1,) int64, particles of block t are block_start[t]:block_start[t+1]
@@ -125,7 +126,8 @@ DURATION = 23      # s, maximum simulated time (dynamic) or inf
 RUNAWAY = 24       # energy ratio that counts as a blow-up
 SNAP_STEP = 25     # relative force increment between "pre" snapshots
 SNAP_KEEP = 26     # snapshots below this fraction of the running peak are dropped
-N_PAR = 27
+WALL_MU = 27       # friction coefficient of particle-wall contacts (platens, rod end)
+N_PAR = 28
 
 # ---------------------------------------------------------------------------- flag[]
 MODE = 0           # 0 static, 1 dynamic
