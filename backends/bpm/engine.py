@@ -35,6 +35,11 @@ from shapematters.backends.scenes import StaticScene
 from shapematters.errors import InputError
 
 ENGINE_VERSION = "1.0"
+#: With ``threads=None``, packings smaller than this run on one thread: the per-step parallel
+#: region costs more than it saves there, and on a loaded machine every step waits for a
+#: descheduled thread (measured: a 141-particle disk's static run took 352 s on 2 threads
+#: under a load of 8 and 2.1 s on 1).  Larger packings use Numba's current thread count.
+PARALLEL_MIN_PARTICLES = 10_000
 
 
 class NumbaBackend(BaseBackend):
@@ -47,8 +52,9 @@ class NumbaBackend(BaseBackend):
     seed : int
         Recorded in the provenance (the engine itself draws no random numbers).
     threads : int, optional
-        Threads for the particle and bond loops (default: Numba's current
-        setting).  Results do not depend on it.
+        Threads for the particle and bond loops (default: one below
+        :data:`PARALLEL_MIN_PARTICLES` particles, else Numba's current setting).
+        Results do not depend on it.
     rest_length : "sum_of_radii" or "initial_distance"
         Bond rest length: ESyS-Particle's r1 + r2 (default, the paper's law) or the
         initial distance (stress-free bonds for packings whose bonded pairs do not
@@ -91,7 +97,10 @@ class NumbaBackend(BaseBackend):
 
     def _run(self, mode, specimen, scene, material, seed):
         _check_packing(specimen)
-        with _threads(self.threads) as threads:
+        requested = self.threads
+        if requested is None and specimen.n_particles < PARALLEL_MIN_PARTICLES:
+            requested = 1
+        with _threads(requested) as threads:
             sim = self._simulation(mode, specimen, scene, material, threads)
             sim.run()
         result = sim.result(mode, self.name, self.version,
