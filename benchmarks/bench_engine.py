@@ -10,23 +10,34 @@ Scenes
 
 When ``backends.available()`` says ESyS-Particle or YADE are usable, their
 ``measure_throughput(specimen, n_steps)`` runs on the same packing in the same
-run and the ratios are printed.  Anchors measured on our 2-core machines
-(REFERENCE 4.1-4.2, one core): ESyS 1.5e6 and YADE 1.1e6 particle-steps/s on a
-16 187-particle GenGeo disk; 2.5e5 and 2.1e5 on a 15 000-particle hexagonal block.
+run and the ratios are printed; their start-up and file exchange are reported
+apart from the stepping.  The built-in engine uses its defaults (rest length
+r1 + r2, the packer's touching bonds); each of its timings is the best of
+three (one with ``--quick``), since the machine is shared.  Memory per particle
+is the bytes of the engine's state arrays; the process's peak RSS is given too.
+Anchors measured on our 2-core machines (REFERENCE 4.1-4.2, one core): ESyS 1.5e6
+and YADE 1.1e6 particle-steps/s on a 16 187-particle GenGeo disk;
+2.5e5 and 2.1e5 on a 15 000-particle hexagonal block.
 
-Results go to ``benchmarks/results/bench_engine.json``.  Run:
+Results go to ``benchmarks/results/bench_engine.json`` (``bench_engine_quick.json``
+with ``--quick``).  Run:
 ``python benchmarks/bench_engine.py [--quick]``.
 """
 
 from __future__ import annotations
 
 import json
+import os
 import platform
+import resource
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).parent))
+from _machine import cpu_model  # noqa: E402
 
 ANCHORS = {"esys_disk_particle_steps_per_s": 1.5e6, "yade_disk_particle_steps_per_s": 1.1e6,
            "esys_block_particle_steps_per_s": 2.5e5, "yade_block_particle_steps_per_s": 2.1e5}
@@ -55,34 +66,64 @@ def fcc_block(particles: int = 15_000, radius_mm: float = 0.25):
     return Specimen.from_packing(centres, np.full(len(centres), radius_mm), name="fcc_block")
 
 
-def measure(engine, specimen, n_steps: int) -> dict:
-    row = engine.measure_throughput(specimen, n_steps=n_steps)
+def measure(engine, specimen, n_steps: int, repeats: int = 1) -> dict:
+    """The fastest of ``repeats`` timings (the machine is shared: the best run is the least
+    disturbed one)."""
+    rows = [engine.measure_throughput(specimen, n_steps=n_steps) for _ in range(repeats)]
+    row = max(rows, key=lambda r: r["particle_steps_per_s"])
     row["specimen"] = specimen.name
+    row["repeats"] = repeats
     return row
 
 
-def main(quick: bool = False) -> dict:
+def _load() -> list[float]:
+    return [round(x, 2) for x in os.getloadavg()]
+
+
+def main(quick: bool = False, steps: int | None = None, repeats: int | None = None,
+         sizes: tuple[int, ...] | None = None) -> dict:
     import numba
 
     from shapematters import backends
+    from shapematters.backends.packing import PACKING_VERSION
 
-    steps = 300 if quick else 2000
-    out = {"machine": {"python": platform.python_version(), "processor": platform.processor(),
-                       "machine": platform.machine(), "cores": numba.config.NUMBA_NUM_THREADS,
-                       "numba": numba.__version__},
-           "anchors": ANCHORS, "runs": []}
+    steps = steps or (300 if quick else 2000)
+    repeats = repeats or (1 if quick else 3)
+    sizes = sizes or ((2_000, 15_000) if quick else (2_000, 15_000, 50_000, 200_000))
+    out = {"settings": {"steps": steps, "repeats": repeats, "sizes": list(sizes)},
+           "machine": {"cpu": cpu_model(), "cores": os.cpu_count(),
+                       "numba_threads_max": numba.config.NUMBA_NUM_THREADS,
+                       "python": platform.python_version(), "machine": platform.machine(),
+                       "numba": numba.__version__, "packing_version": PACKING_VERSION,
+                       "load_average_at_start": _load()},
+           "anchors": ANCHORS, "runs": [], "quick": quick,
+           "memory_note": "memory_bytes: bytes of the engine's state arrays (particles, bonds, "
+                          "contacts); peak_rss_bytes: the benchmark process's peak resident set "
+                          "(Python, Numba and every specimen built so far)"}
     t0 = time.perf_counter()
+    out_file = RESULTS / ("bench_engine_quick.json" if quick else "bench_engine.json")
+
+    def save(stage: str) -> None:
+        """Write what is measured so far (a long run on a shared machine may be cut short)."""
+        from shapematters.io import write_text_atomic
+
+        out["complete_up_to"] = stage
+        out["wall_time_s"] = time.perf_counter() - t0
+        write_text_atomic(out_file, json.dumps(out, indent=1, default=str))
+
     reference = disk(15_000)
     block = fcc_block()
     for threads in (1, 2):
-        engine = backends.get("numba", threads=threads, rest_length="initial_distance")
+        engine = backends.get("numba", threads=threads)
         for specimen in (reference, block):
-            row = measure(engine, specimen, steps)
+            row = measure(engine, specimen, steps, repeats)
+            row["load_average"] = _load()
             out["runs"].append(row)
             print(f"numba {threads} thread(s) {specimen.name}: {row['n_particles']} particles, "
                   f"{row['bonds_per_particle']:.2f} bonds/particle: "
                   f"{row['particle_steps_per_s']:.3g} particle-steps/s, "
-                  f"{row['bond_steps_per_s']:.3g} bond-steps/s", flush=True)
+                  f"{row['bond_steps_per_s']:.3g} bond-steps/s (load {row['load_average']})",
+                  flush=True)
     one = {r["specimen"]: r for r in out["runs"] if r["threads"] == 1}
     two = {r["specimen"]: r for r in out["runs"] if r["threads"] == 2}
     out["speedup_2_threads"] = {k: two[k]["particle_steps_per_s"] / one[k]["particle_steps_per_s"]
@@ -94,19 +135,10 @@ def main(quick: bool = False) -> dict:
             "esys_block_particle_steps_per_s"]}
     print("2-thread speed-up:", out["speedup_2_threads"])
     print("ratio to the ESyS anchors (1 core):", out["ratio_to_esys_anchor"])
-    # scaling in N
-    engine = backends.get("numba", threads=1, rest_length="initial_distance")
-    sizes = (2_000, 15_000) if quick else (2_000, 15_000, 50_000, 200_000)
-    out["scaling"] = []
-    for n in sizes:
-        specimen = reference if n == 15_000 else disk(n)
-        row = measure(engine, specimen, max(100, steps * 15_000 // max(n, 1) // 2))
-        out["scaling"].append(row)
-        print(f"scaling {row['n_particles']} particles: "
-              f"{1e9 / row['particle_steps_per_s']:.1f} ns per particle-step, "
-              f"{row['memory_bytes_per_particle']:.0f} bytes per particle", flush=True)
+    save("numba")
     # external engines on the same packings, same run
     status = backends.available()
+    out["ratio_numba_over_engine"] = {}
     for name in ("esys", "yade"):
         ok, reason = status.get(name, (False, "not registered"))
         if not ok:
@@ -115,17 +147,48 @@ def main(quick: bool = False) -> dict:
         other = backends.get(name)
         for specimen in (reference, block):
             row = measure(other, specimen, max(100, steps // 4))
-            row["ratio_numba_over_engine"] = (one[specimen.name]["particle_steps_per_s"]
-                                              / row["particle_steps_per_s"])
+            row["load_average"] = _load()
+            ratio = one[specimen.name]["particle_steps_per_s"] / row["particle_steps_per_s"]
+            row["ratio_numba_over_engine"] = ratio
+            out["ratio_numba_over_engine"][f"{name}_{specimen.name}"] = ratio
             out["runs"].append(row)
-            print(f"{name} {specimen.name}: {row['particle_steps_per_s']:.3g} particle-steps/s; "
-                  f"numba / {name} = {row['ratio_numba_over_engine']:.2f}", flush=True)
-    out["wall_time_s"] = time.perf_counter() - t0
-    from shapematters.io import write_text_atomic
-
-    write_text_atomic(RESULTS / "bench_engine.json", json.dumps(out, indent=1, default=str))
+            print(f"{name} {specimen.name}: {row['particle_steps_per_s']:.3g} particle-steps/s "
+                  f"stepping; start-up {row['startup_s']:.2f} s, file exchange "
+                  f"{row['file_exchange_s']:.2f} s; numba / {name} = {ratio:.2f}", flush=True)
+            save(f"{name}_{specimen.name}")
+    # scaling in N (one thread)
+    engine = backends.get("numba", threads=1)
+    out["scaling"] = []
+    for n in sizes:
+        specimen = reference if n == 15_000 else disk(n)
+        row = measure(engine, specimen, max(100, steps * 15_000 // max(n, 1) // 2), repeats)
+        row["ns_per_particle_step"] = 1e9 / row["particle_steps_per_s"]
+        row["ns_per_bond_step"] = 1e9 / row["bond_steps_per_s"]
+        row["load_average"] = _load()
+        out["scaling"].append(row)
+        print(f"scaling {row['n_particles']} particles: "
+              f"{row['ns_per_particle_step']:.1f} ns per particle-step, "
+              f"{row['ns_per_bond_step']:.1f} ns per bond-step, "
+              f"{row['memory_bytes_per_particle']:.0f} bytes per particle", flush=True)
+        del specimen
+        save(f"scaling_{n}")
+    out["peak_rss_bytes"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+    out["machine"]["load_average_at_end"] = _load()
+    save("all")
     return out
 
 
+def _cli() -> None:
+    import argparse
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="300 steps, one timing, 2k/15k")
+    parser.add_argument("--steps", type=int, help="timed steps per 15 000-particle run")
+    parser.add_argument("--repeats", type=int, help="timings per run (the best is kept)")
+    parser.add_argument("--sizes", type=int, nargs="+", help="particle counts of the scaling")
+    args = parser.parse_args()
+    main(args.quick, args.steps, args.repeats, tuple(args.sizes) if args.sizes else None)
+
+
 if __name__ == "__main__":
-    main(quick="--quick" in sys.argv)
+    _cli()
