@@ -50,7 +50,8 @@ QUICK_DYNAMIC = DynamicScene(max_duration_s=2.0e-4, record_every=20)
 #: ~2 600 Numba steps, bonds broken, the force halved by 1.5 %) and a 30 us impact (the
 #: ball has loaded the disk past its peak force and broken bonds by then); 50-100 history
 #: rows.  An external engine pays a few ms per step in its Python driver, so steps count.
-CONTRACT_STATIC = StaticScene(platen_speed_m_s=2.0, record_every=50)
+#: Frictionless platens: the only kind the external engines' drivers have (ESyS 2.3.5).
+CONTRACT_STATIC = StaticScene(platen_speed_m_s=2.0, record_every=50, platen_friction=0.0)
 CONTRACT_DYNAMIC = DynamicScene(max_duration_s=3.0e-5, record_every=20)
 #: Relative tolerance of the two-particle stiffness check (quasi-static dynamics, damping).
 ELASTIC_TOLERANCE = 0.02

@@ -93,7 +93,7 @@ def pair_results():
 
     pair = pair_specimen()
     options = dict(platen_speed_m_s=0.1, max_strain=0.004, record_every=20,
-                   ramp_time_fraction=0.02)
+                   ramp_time_fraction=0.02, platen_friction=0.0)
     numba = backends.get("numba", threads=1).run_static(pair, **options)
     out = {"numba": numba, "specimen": pair}
     for name in _installed(ENGINES):
@@ -162,7 +162,7 @@ def test_a_bond_broken_before_the_first_record_is_a_tensile_event(name):
     gap = Specimen.from_packing([[0, 0, 0.5], [0, 0, 1.6]], [0.5, 0.5], bonds=[[0, 1]],
                                 name="stretched_pair")
     res = cls(timeout_s=300).run_static(gap, platen_speed_m_s=1.0, max_strain=0.002,
-                                        record_every=20)
+                                        record_every=20, platen_friction=0.0)
     assert len(res.events) == 1
     assert res.events["mode"].iloc[0] == "tensile"
     assert res.events["bond"].iloc[0] == 0
@@ -260,7 +260,7 @@ def test_parallel_yade_runs_get_their_own_ports_and_directories():
 
     def run(i):
         results[i] = cls(timeout_s=300).run_static(s, platen_speed_m_s=1.0, max_strain=0.002,
-                                                   record_every=20)
+                                                   record_every=20, platen_friction=0.0)
 
     threads = [threading.Thread(target=run, args=(i,)) for i in range(2)]
     for t in threads:
