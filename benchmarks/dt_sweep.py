@@ -62,8 +62,11 @@ def elastic_limit(specimen, factors=(0.5, 1.0, 1.25, 1.5, 1.75, 2.0, 2.5, 3.0), 
     """Undamped, randomly agitated bonded packing (no platens): is dt = f dt_crit stable?
 
     The cheap probe of the true limit: velocities and spins of 1e-3 m/s and
-    1e-3 / r rad/s (seed 0), ``steps`` steps, stable when the total energy stays
-    within 5 % of its start and no bond breaks.
+    1e-3 / r rad/s (seed 0), ``steps`` steps, stable when the run does not blow up
+    (energy below twice its start, no bond broken).  ``energy_growth`` is reported
+    too; below the limit it is the O((omega dt)^2) error of the synchronised-velocity
+    energy estimate, not a growth (measured on a 2 400-particle disk: 1.18 at
+    0.5 dt_crit, 1.53 at 1.0, 1.75 at 1.25, blow-up from 1.5 dt_crit on).
     """
     import numpy as np
 
@@ -92,7 +95,7 @@ def elastic_limit(specimen, factors=(0.5, 1.0, 1.25, 1.5, 1.75, 2.0, 2.5, 3.0), 
             h = sim.hist[: sim.n_rec]
             energy = h[:, 5] + h[:, 6]
             growth = float(energy.max() / energy[0])
-            stable = bool(growth < 1.05 and h[:, 7].max() == 0)
+            stable = bool(growth < 2.0 and h[:, 7].max() == 0)
         except StabilityError:
             growth, stable = float("inf"), False
         rows.append({"specimen": specimen.name, "n_particles": specimen.n_particles,
