@@ -220,13 +220,18 @@ def analysis_table(cube: xr.Dataset, backend: str = "numba") -> pd.DataFrame:
                          f"{', '.join(map(str, cube['backend'].values))}")
     table = pd.DataFrame(index=pd.Index([str(s) for s in cube["specimen"].values],
                                         name="specimen"))
+    units = {}
     for name in cube.data_vars:
         if name.startswith("descriptor_"):
-            table[name.removeprefix("descriptor_")] = cube[name].values
+            column = name.removeprefix("descriptor_")
+            table[column] = cube[name].values
+            units[column] = cube[name].attrs.get("units", "")
     for output in schema.OUTPUT_ATTRIBUTES:
         for mode in cube["mode"].values:
-            table[schema.table_column(output, str(mode))] = (
-                cube[output].sel(mode=mode, backend=backend).values)
+            column = schema.table_column(output, str(mode))
+            table[column] = cube[output].sel(mode=mode, backend=backend).values
+            units[column] = cube[output].attrs.get("units", "")
+    table.attrs["units"] = units  # read by the analysis tables (Table 1's unit column)
     return table
 
 
