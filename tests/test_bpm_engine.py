@@ -102,15 +102,16 @@ def _rock_mesh(seed=4):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("shape", ["disk"])  # "rock": _rock_mesh(), verified in the next session
+@pytest.mark.parametrize("shape", ["disk", "rock"])
 def test_end_to_end_static_and_dynamic_at_coarse_resolution(shape):
     import trimesh
 
     mesh = (trimesh.creation.cylinder(radius=10.0, height=10.0, sections=48) if shape == "disk"
             else _rock_mesh())
-    specimen = Specimen.from_mesh(mesh, particles_across=4, seed=1, rest=shape == "rock",
-                                  name=shape)
-    engine = backends.get("numba", rest_length="initial_distance")
+    # the rock at 6 across (91 particles): at 4 it has 21, too few for a stiffness window
+    specimen = Specimen.from_mesh(mesh, particles_across=4 if shape == "disk" else 6, seed=1,
+                                  rest=shape == "rock", name=shape)
+    engine = backends.get("numba")  # the defaults: ESyS's rest length, frictional platens
     static = engine.run_static(specimen, platen_speed_m_s=0.2)
     dynamic = engine.run_dynamic(specimen, max_duration_s=3e-4)
     for result in (static, dynamic):
