@@ -42,9 +42,20 @@ def _check_positive(obj, *names):
 class StaticScene:
     """Quasi-static platen loading (see the module docstring).
 
-    The paper loaded at 1 mm/s, which would take ~1e6 steps per test; the default
-    speed is the fastest one at which F_f changes by less than 2 % when the speed
-    is halved (measured and documented in ``benchmarks/`` and the README).
+    The paper loaded at 1 mm/s, which would take ~1e6 steps per test.  The rule for
+    the default speed is the fastest at which F_f changes by less than 2 % when the
+    speed is halved (``benchmarks/platen_speed.py``, 12 particles across, seed 0).
+    Measured: the disk's first crack 1.247 / 1.221 / 1.2175 / 1.2175 kN at 0.2 / 0.1
+    / 0.05 / 0.025 m/s; rock_011's 0.275 / 0.1463 / 0.14625 kN at 0.2 / 0.1 / 0.05;
+    rock_004's largest force 0.350 / 0.357 / 0.358 kN at 0.2 / 0.1 / 0.05, but its
+    first crack 0.357 kN at 0.1 and 0.184 kN at 0.05 m/s (a load drop at 51 % of the
+    run's maximum, just above the first-crack level, counts at 0.05 and not at 0.1):
+    the rule holds from 0.1 m/s on the disk and rock_011, and for rock_004's largest
+    force; the default 0.05 m/s keeps a factor of two below that.
+
+    ``platen_friction`` is the Coulomb coefficient of the particle-platen contacts
+    (0.3, steel on rock): frictionless platens let a specimen roll or squeeze out
+    sideways (the disk at 12 across peaked at 0.49 kN with no bond broken).
     """
 
     platen_speed_m_s: float = 0.05
