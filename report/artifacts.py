@@ -113,7 +113,7 @@ def bootstrap_table(backend: str | None = None) -> pd.DataFrame:
     """Beyond the paper: bootstrap intervals of each final model's R2 and adj R2."""
     rows = []
     for out, boot in analysis(backend).bootstrap.items():
-        summary = boot.summary()
+        summary = boot.summary().reset_index()  # keep the statistic's name (R2, slope, ...)
         summary.insert(0, "output", out)
         rows.append(summary)
     return pd.concat(rows, ignore_index=True) if rows else pd.DataFrame()

@@ -61,6 +61,8 @@ def test_paper_report_renders_from_a_cube(planted_cube, tmp_path):
     assert f"from {static.min():.2f} to {static.max():.2f} kN" in markdown
     # Table 1 carries the descriptors' units from the cube
     assert "| sa_v" in markdown and "mm^-1" in markdown
+    # the bootstrap table names each statistic, e.g. the slope of the planted predictor
+    assert "slope[sa_v]" in markdown and "adj_r2" in markdown
     # Table 2 recovers the planted structure of F_f (static depends on SA/V only)
     table2 = next(line for line in markdown.splitlines()
                   if "peak_force_kN_static" in line and "|" in line)
