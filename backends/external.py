@@ -586,8 +586,9 @@ class ExternalBackend:
         self._profile.require()
         if mode == "static" and getattr(scene, "platen_friction", 0.0) != 0.0:
             warnings.warn(
-                f"{self.name}: the platens of this engine's driver are frictionless (ESyS-Particle "
-                "2.3.5 has no frictional wall: NRotElasticWall); running with platen_friction=0 "
+                f"{self.name}: this engine's driver has frictionless platens only (ESyS-Particle "
+                "2.3.5 has no frictional wall, and the YADE driver mirrors ESyS's walls); running "
+                "with platen_friction=0 "
                 f"instead of {scene.platen_friction}; pass platen_friction=0 to every engine to "
                 "compare like for like", EngineLimitationWarning, stacklevel=4)
             scene = scene.replace(platen_friction=0.0)

@@ -19,8 +19,6 @@ import numpy as np
 import pandas as pd
 
 SPEEDS_M_S = (0.2, 0.1, 0.05, 0.025)
-#: A drop of this fraction below a running maximum ends the "first peak" (the first crack).
-FIRST_DROP = 0.05
 #: The paper's damage-figure specimens: the reference disk and two irregular rocks.
 SPECIMENS = ("rock_019", "rock_004", "rock_011")
 TOLERANCE = 0.02
@@ -40,19 +38,9 @@ def specimens(particles_across: float, names=SPECIMENS):
                                seed=0, rest=False, name=name) for name in names]
 
 
-def first_peak(force) -> float:
-    """The force at the first running maximum followed by a drop of FIRST_DROP of it."""
-    best = 0.0
-    for value in force:
-        if value > best:
-            best = value
-        elif best > 0.0 and value < (1.0 - FIRST_DROP) * best:
-            return float(best)
-    return float(best)
-
-
 def main(particles_across: float = 12.0) -> pd.DataFrame:
     from shapematters import backends
+    from shapematters.backends.reduction import peak_force
     from shapematters.io import atomic_path
 
     engine = backends.get("numba", threads=1)
@@ -65,11 +53,12 @@ def main(particles_across: float = 12.0) -> pd.DataFrame:
                          "stiffness_kN": result.stiffness_kN, "steps": result.provenance["steps"],
                          "wall_time_s": result.provenance["wall_time_s"],
                          "force_imbalance": result.quality["force_imbalance"],
-                         "first_peak_kN": first_peak(result.history["force_kN"].to_numpy())})
+                         # F_f is the first crack (backends/reduction.py); also the largest force
+                         "max_force_kN": peak_force(result.history["force_kN"].to_numpy())[0]})
             print(rows[-1], flush=True)
     table = pd.DataFrame(rows)
     for column, label in (("peak_force_kN", "change_when_halved"),
-                          ("first_peak_kN", "first_peak_change_when_halved")):
+                          ("max_force_kN", "max_force_change_when_halved")):
         table[label] = np.nan
         for name, group in table.groupby("specimen"):
             f = group.set_index("platen_speed_m_s")[column]

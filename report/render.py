@@ -160,3 +160,27 @@ def render(qmd: str | os.PathLike = REPORT, out_dir: str | os.PathLike = "report
     finally:
         os.chdir(cwd)
     return written
+
+
+def render_cube(cube_path: str | os.PathLike, out_dir: str | os.PathLike = "report/_build",
+                formats: tuple[str, ...] = ("html", "pdf"), backend: str | None = None,
+                campaign_dir: str | os.PathLike | None = None) -> dict[str, Path]:
+    """Render the paper's report from a results cube (the run files beside it by default).
+
+    ``backend`` is the engine whose runs are shown: by default the cube's only one,
+    else ``numba``.
+    """
+    from shapematters import cube as cube_io
+
+    cube_path = Path(cube_path).resolve()
+    if not cube_path.exists():
+        raise InputError(f"results cube {cube_path} not found; make it with `shapematters "
+                         "paper` or `shapematters run`")
+    if backend is None:
+        held = [str(b) for b in cube_io.read_cube(cube_path)["backend"].values]
+        backend = held[0] if len(held) == 1 else "numba"
+    campaign = Path(campaign_dir).resolve() if campaign_dir is not None else cube_path.parent
+    return render(out_dir=out_dir, formats=formats,
+                  env={"SHAPEMATTERS_CUBE": str(cube_path),
+                       "SHAPEMATTERS_CAMPAIGN": str(campaign),
+                       "SHAPEMATTERS_BACKEND": backend})

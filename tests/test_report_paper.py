@@ -7,7 +7,7 @@ import pytest
 from shapematters import cube
 from shapematters.analysis.synthetic import synthetic_table
 from shapematters.backends.result import Result
-from shapematters.report.render import REPORT, render
+from shapematters.report.render import render_cube
 
 H0_MM = 10.0
 
@@ -47,8 +47,8 @@ def planted_cube(tmp_path_factory):
 
 def test_paper_report_renders_from_a_cube(planted_cube, tmp_path):
     path, synthetic = planted_cube
-    written = render(REPORT, tmp_path / "report",
-                     env={"SHAPEMATTERS_CUBE": str(path), "SHAPEMATTERS_BACKEND": "planted"})
+    # no backend given: the report shows the cube's only one ("planted")
+    written = render_cube(path, tmp_path / "report")
     assert written["html"].stat().st_size > 50_000  # figures embedded
     assert written["pdf"].read_bytes().startswith(b"%PDF")
     markdown = written["md"].read_text()

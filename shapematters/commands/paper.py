@@ -100,11 +100,9 @@ def run(args) -> int:
 
     if args.skip_report:
         return 0
-    from shapematters.report.render import render
+    from shapematters.report.render import render_cube
 
-    written_report = render(out_dir=args.report_dir,
-                            env={"SHAPEMATTERS_CUBE": str(cube_path.resolve()),
-                                 "SHAPEMATTERS_CAMPAIGN": str(campaign.directory.resolve()),
-                                 "SHAPEMATTERS_BACKEND": args.backend})
+    written_report = render_cube(cube_path, args.report_dir, backend=args.backend,
+                                 campaign_dir=campaign.directory)
     print(f"[4/4] report {written_report.get('html')} and {written_report.get('pdf')}")
     return 0

@@ -18,26 +18,21 @@ def register(subparsers) -> argparse.ArgumentParser:
                         help="output directory, default %(default)s")
     parser.add_argument("--formats", default="html,pdf",
                         help="comma-separated: html, pdf (default %(default)s)")
+    parser.add_argument("--backend", default=None,
+                        help="engine whose runs are shown (default: the cube's only one, "
+                        "else numba)")
     parser.set_defaults(func=run)
     return parser
 
 
 def run(args) -> int:
-    from pathlib import Path
-
     from shapematters.errors import InputError
-    from shapematters.report.render import render
+    from shapematters.report.render import render_cube
 
-    cube = Path(args.cube)
-    if not cube.exists():
-        raise InputError(f"results cube {cube} not found; make it with `shapematters paper` "
-                         "or `shapematters run`")
     formats = tuple(f.strip() for f in args.formats.split(",") if f.strip())
     unknown = sorted(set(formats) - {"html", "pdf"})
     if unknown:
         raise InputError(f"unknown report format(s) {', '.join(unknown)}; use html and/or pdf")
-    written = render(out_dir=args.out, formats=formats,
-                     env={"SHAPEMATTERS_CUBE": str(cube.resolve()),
-                          "SHAPEMATTERS_CAMPAIGN": str(cube.resolve().parent)})
+    written = render_cube(args.cube, args.out, formats, backend=args.backend)
     print("wrote " + ", ".join(str(written[f]) for f in formats if f in written))
     return 0
