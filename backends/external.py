@@ -47,6 +47,7 @@ from typing import Any
 
 import numpy as np
 
+from shapematters.backends.reduction import failure_min_broken
 from shapematters.errors import CalculationFailed, EngineNotInstalled, InputError
 
 #: Name of the file every driver writes last; its presence means the run finished.
@@ -545,6 +546,8 @@ class ExternalBackend:
                                 "ramp_time_s": scene.ramp_time_fraction * travel_time,
                                 "local_damping": scene.local_damping,
                                 "stop_fraction": scene.stop_fraction,
+                                "stop_min_broken": failure_min_broken(
+                                    len(bonds_sorted), scene.stop_min_broken_fraction),
                                 "max_strain": scene.max_strain}
         else:
             from shapematters.backends.material import load_steel

@@ -13,6 +13,9 @@ their physics, never in how a curve is read.
   gives 1.247, 1.221, 1.218 kN at 0.2, 0.1, 0.05 m/s, while the largest force
   of the run is 1.46, 1.56, 2.06 kN; benchmarks/platen_speed.py).  Dynamic: the
   peak of the rod force.
+  A static history is read up to the failure that ends the run
+  (:func:`failure_index`, the stop rule of every engine), so the first crack
+  of a run continued past failure is the same as that of a run stopped there.
 * sigma_f (MPa) = F_f / h0^2 (the paper, after Jaeger 1967).
 * K_a (kN): slope of force against axial strain eps = du / h0 (du the relative
   displacement of the loading bodies), taken by least squares on the pre-peak
@@ -25,6 +28,8 @@ their physics, never in how a curve is read.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 #: Fractions of the peak force bounding the pre-peak points used for the stiffness slope.
@@ -33,6 +38,46 @@ STIFFNESS_WINDOW = (0.25, 0.75)
 FAILURE_DROP = 0.05
 #: ... provided that maximum is at least this fraction of the largest force of the run.
 FAILURE_LEVEL = 0.5
+
+
+#: Consecutive records below the stop fraction that make a failure (every engine's stop rule).
+FAILURE_RECORDS = 3
+
+
+def failure_min_broken(n_bonds: int, fraction: float) -> int:
+    """Bonds that must break after the running peak for a load drop to count as failure."""
+    return max(1, int(math.ceil(fraction * n_bonds)))
+
+
+def failure_index(force: np.ndarray, bonds_broken: np.ndarray, stop_fraction: float,
+                  min_broken: int, records: int = FAILURE_RECORDS) -> int:
+    """Record at which a static run fails (every engine stops there); -1 if it never does.
+
+    Failure: for ``records`` consecutive records the force is below
+    ``stop_fraction`` times the running peak while at least ``min_broken`` bonds
+    have broken since the record that set that peak.  A drop without that
+    breakage is not failure: an irregular fragment seated on a point tips or
+    slides between the platens (rock_012 at 12 across: the force falls from
+    12 N to zero three times in the first 0.8 % strain, two bonds broken), and
+    a crushed asperity breaks a few bonds before the platen reaches the body.
+    The running peak is set by a force strictly above every earlier one.  This
+    is the reference implementation: the Numba loop and the external drivers'
+    ``StaticStopRule`` are tested against it.
+    """
+    force = np.asarray(force, dtype=float)
+    broken = np.asarray(bonds_broken, dtype=float)
+    peak, peak_broken, below = 0.0, 0.0, 0
+    for k in range(len(force)):
+        if force[k] > peak:
+            peak, peak_broken = force[k], broken[k]
+        if peak > 0.0 and force[k] < stop_fraction * peak and \
+                broken[k] - peak_broken >= min_broken:
+            below += 1
+            if below >= records:
+                return k
+        else:
+            below = 0
+    return -1
 
 
 def peak_force(force: np.ndarray) -> tuple[float, int]:

@@ -8,8 +8,10 @@ Static (Brazilian-type platen test)
     particle.  The top platen moves down (the bottom one is fixed) with a speed
     ramped linearly from 0 to ``platen_speed_m_s`` over ``ramp_time_fraction``
     of the time the top platen needs to travel ``ramp_strain * h0``.  The run
-    goes past the peak and stops when the force falls below
-    ``stop_fraction * peak`` or the strain reaches ``max_strain``.  Local
+    goes past the peak and stops at failure, when the force has fallen below
+    ``stop_fraction`` of its running peak while at least ``stop_min_broken_fraction``
+    of the bonds broke after that peak (``reduction.failure_index``), or when the
+    strain reaches ``max_strain``.  Local
     (Cundall) damping and density scaling are allowed here only.
 
 Dynamic (Short Impact Load Cell)
@@ -53,6 +55,13 @@ class StaticScene:
     the rule holds from 0.1 m/s on the disk and rock_011, and for rock_004's largest
     force; the default 0.05 m/s keeps a factor of two below that.
 
+    ``stop_min_broken_fraction`` (0.5 % of the bonds, at least one) keeps the stop
+    rule from firing on load drops that break nothing: rock_012 at 12 across (1 956
+    particles) is seated on a point, tips between the platens and loses contact three
+    times in its first 0.8 % of strain (force 1-12 N, two bonds broken); the old rule
+    (any broken bond) ended its run there at 7 N.  Failure breaks tens to hundreds of
+    bonds (rock_004: 120 while its force fell from 0.357 to 0.089 kN).
+
     ``platen_friction`` is the Coulomb coefficient of the particle-platen contacts
     (0.3, steel on rock): frictionless platens let a specimen roll or squeeze out
     sideways (the disk at 12 across peaked at 0.49 kN with no bond broken).
@@ -65,6 +74,7 @@ class StaticScene:
     local_damping: float = 0.7
     density_scaling: float = 1.0
     stop_fraction: float = 0.5
+    stop_min_broken_fraction: float = 0.005
     max_strain: float = 0.15
     dt_safety: float = 0.2
     dt_s: float | None = None
@@ -83,6 +93,10 @@ class StaticScene:
                              f"coefficient; 0 is frictionless), got {self.platen_friction!r}")
         if not 0 < self.stop_fraction < 1:
             raise InputError("StaticScene.stop_fraction must be in (0, 1)")
+        if not 0 <= self.stop_min_broken_fraction < 1:
+            raise InputError("StaticScene.stop_min_broken_fraction must be in [0, 1) (the "
+                             "fraction of the bonds that must break after the peak for a load "
+                             f"drop to be failure), got {self.stop_min_broken_fraction!r}")
         if not 0 <= self.ramp_time_fraction <= 1:
             raise InputError("StaticScene.ramp_time_fraction must be in [0, 1]")
         if self.density_scaling < 1:

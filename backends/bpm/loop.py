@@ -63,7 +63,8 @@ T_NSNAP = 8       # number of stored "pre" snapshots
 T_REBUILDS = 9
 T_REBOUND = 10    # 1: dynamic runs stop when the ball rebounds clear
 T_ENERGY_MAX = 11  # largest E_sys / E_in seen
-N_TRACK = 12
+T_PEAK_BROKEN = 12  # bonds broken at the record that set the running peak
+N_TRACK = 13
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -690,12 +691,16 @@ def run_chunk(P, B, C, body, par, flag, track, hist, n_rec, step, step_end, snap
             if e_sys > 1e-12 and e_sys > par[S.RUNAWAY] * e_in:
                 status = S.STATUS_RUNAWAY
                 break
+            if track[T_PEAK_STEP] == step:
+                track[T_PEAK_BROKEN] = broken
             if flag[S.STOP_RULES] != 0:
                 if static:
+                    # failure as in reduction.failure_index: the drop must break bonds
                     if top_travel - bot_travel >= par[S.STOP_DISPLACEMENT]:
                         status = S.STATUS_DONE
-                    elif track[T_PEAK] > 0.0 and broken > 0 and \
-                            force < par[S.STOP_FRACTION] * track[T_PEAK]:
+                    elif track[T_PEAK] > 0.0 and \
+                            force < par[S.STOP_FRACTION] * track[T_PEAK] and \
+                            broken - track[T_PEAK_BROKEN] >= par[S.STOP_MIN_BROKEN]:
                         track[T_LOW] += 1.0
                         if track[T_LOW] >= 3.0:
                             status = S.STATUS_DONE

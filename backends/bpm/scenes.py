@@ -1,16 +1,19 @@
 """The two loading scenes on the built-in engine: set-up, run, and the Result.
 
 Static (:class:`~shapematters.backends.scenes.StaticScene`)
-    Two rigid frictionless platens touch the lowest and highest particle.  The
+    Two rigid platens (Coulomb friction ``platen_friction``) touch the lowest and
+    highest particle.  The
     bottom one is fixed, the top one moves down with its speed ramped linearly
     from 0 to ``platen_speed_m_s`` over ``ramp_time_fraction`` of the time needed
     to travel ``ramp_strain * h0``.  Local damping ``local_damping`` and density
     scaling ``density_scaling`` (masses and inertias times the factor) apply.
-    The measured force is the mean of the two platen forces.  The run stops when
-    the force has stayed below ``stop_fraction`` of the peak for three
-    consecutive records after at least one bond broke (a drop with no broken
-    bond is a contact rearrangement, not failure), when the platens have closed
-    by ``max_strain * h0``, or after ``max_steps``.
+    The measured force is the mean of the two platen forces.  The run stops at
+    failure (:func:`~shapematters.backends.reduction.failure_index`: the force
+    below ``stop_fraction`` of the running peak for three consecutive records
+    while at least ``stop_min_broken_fraction`` of the bonds broke after that
+    peak; a drop without breakage is a fragment tipping or sliding between the
+    platens), when the platens have closed by ``max_strain * h0``, or after
+    ``max_steps``.
 
 Dynamic (:class:`~shapematters.backends.scenes.DynamicScene`, SILC)
     A rigid steel sphere of diameter ``ball_diameter_m`` starts touching the
@@ -57,6 +60,7 @@ from shapematters.backends.bpm.bondlaw import (
 from shapematters.backends.bpm.contact import HERTZ, LINEAR, hertz_constant, hertz_impact
 from shapematters.backends.bpm.neighbours import block_starts, csr, morton_order, split_by_block
 from shapematters.backends.bpm.timestep import critical_time_step
+from shapematters.backends.reduction import failure_min_broken
 from shapematters.backends.result import Result
 from shapematters.errors import InputError, SetupError, StabilityError
 from shapematters.units import KN, MM
@@ -233,6 +237,8 @@ class Simulation:
         self.par[S.RAMP_TIME] = (scene.ramp_time_fraction * scene.ramp_strain * h0
                                  / scene.platen_speed_m_s)
         self.par[S.STOP_FRACTION] = scene.stop_fraction
+        self.par[S.STOP_MIN_BROKEN] = failure_min_broken(len(self.B.i),
+                                                         scene.stop_min_broken_fraction)
         self.par[S.STOP_DISPLACEMENT] = scene.max_strain * h0
         self.par[S.H0] = h0
         self.par[S.DURATION] = math.inf

@@ -127,7 +127,8 @@ RUNAWAY = 24       # energy ratio that counts as a blow-up
 SNAP_STEP = 25     # relative force increment between "pre" snapshots
 SNAP_KEEP = 26     # snapshots below this fraction of the running peak are dropped
 WALL_MU = 27       # friction coefficient of particle-wall contacts (platens, rod end)
-N_PAR = 28
+STOP_MIN_BROKEN = 28  # bonds broken since the running peak for a drop to be failure
+N_PAR = 29
 
 # ---------------------------------------------------------------------------- flag[]
 MODE = 0           # 0 static, 1 dynamic

@@ -162,20 +162,28 @@ def bond_strain(positions, radii, bonds, intact):
 
 
 class StaticStopRule:
-    """Static stop rule, the Numba engine's: the platens closed by ``max_strain`` h0, or,
-    after at least one bond broke, the force below ``stop_fraction`` of the peak for three
-    consecutive records (a drop with no broken bond is a contact rearrangement)."""
+    """Static stop rule, the Numba engine's (``shapematters.backends.reduction.failure_index``):
+    the platens closed by ``max_strain`` h0, or failure: the force below ``stop_fraction``
+    of its running peak for three consecutive records while at least ``stop_min_broken``
+    bonds broke after the record that set that peak (a drop that breaks nothing is a
+    fragment tipping or sliding between the platens)."""
 
     def __init__(self, params, records=3):
         self.max_strain = params["max_strain"]
         self.fraction = params["stop_fraction"]
+        self.min_broken = params["stop_min_broken"]
         self.records = records
         self.below = 0
+        self.peak = 0.0
+        self.peak_broken = 0
 
-    def __call__(self, force, peak, broken, strain):
+    def __call__(self, force, broken, strain):
+        if force > self.peak:
+            self.peak, self.peak_broken = force, broken
         if strain >= self.max_strain:
             return "max_strain"
-        if broken > 0 and peak > 0 and force < self.fraction * peak:
+        if self.peak > 0 and force < self.fraction * self.peak and \
+                broken - self.peak_broken >= self.min_broken:
             self.below += 1
             if self.below >= self.records:
                 return "post_peak_drop"

@@ -298,7 +298,6 @@ def run_static(sim, params, arrays, workdir, clock):
 
     step = 0
     k = 0
-    peak = 0.0
     stop_reason = "max_steps"
     stop_rule = StaticStopRule(scene)
     record(k, step)
@@ -311,8 +310,7 @@ def run_static(sim, params, arrays, workdir, clock):
             k += 1
             force, disp = record(k, step)
             progress(step, step * dt, force, tracker.broken, 50, k)
-            peak = max(peak, force)
-            reason = stop_rule(force, peak, tracker.broken, disp / h0)
+            reason = stop_rule(force, tracker.broken, disp / h0)
             if reason:
                 stop_reason = reason
                 break

@@ -242,7 +242,6 @@ def run_static(params, arrays, workdir, clock):
         return force, disp
 
     step = 0
-    peak = 0.0
     stop_reason = "max_steps"
     stop_rule = StaticStopRule(scene)
     record(step)
@@ -251,8 +250,7 @@ def run_static(params, arrays, workdir, clock):
         step += every
         force, disp = record(step)
         progress(step, step * dt, force, tracker.broken, 50, len(rec["time_s"]) - 1)
-        peak = max(peak, force)
-        reason = stop_rule(force, peak, tracker.broken, disp / h0)
+        reason = stop_rule(force, tracker.broken, disp / h0)
         if reason:
             stop_reason = reason
             break
