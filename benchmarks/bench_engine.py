@@ -81,7 +81,7 @@ def _load() -> list[float]:
 
 
 def main(quick: bool = False, steps: int | None = None, repeats: int | None = None,
-         sizes: tuple[int, ...] | None = None) -> dict:
+         sizes: tuple[int, ...] | None = None, scaling_only: bool = False) -> dict:
     import numba
 
     from shapematters import backends
@@ -101,7 +101,8 @@ def main(quick: bool = False, steps: int | None = None, repeats: int | None = No
                           "contacts); peak_rss_bytes: the benchmark process's peak resident set "
                           "(Python, Numba and every specimen built so far)"}
     t0 = time.perf_counter()
-    out_file = RESULTS / ("bench_engine_quick.json" if quick else "bench_engine.json")
+    out_file = RESULTS / ("bench_engine_quick.json" if quick else
+                          "bench_engine_scaling.json" if scaling_only else "bench_engine.json")
 
     def save(stage: str) -> None:
         """Write what is measured so far (a long run on a shared machine may be cut short)."""
@@ -111,7 +112,10 @@ def main(quick: bool = False, steps: int | None = None, repeats: int | None = No
         out["wall_time_s"] = time.perf_counter() - t0
         write_text_atomic(out_file, json.dumps(out, indent=1, default=str))
 
-    reference = disk(15_000)
+    reference = disk(15_000) if 15_000 in sizes or not scaling_only else None
+    if scaling_only:
+        _scaling(out, reference, sizes, steps, repeats, save)
+        return out
     block = fcc_block()
     for threads in (1, 2):
         engine = backends.get("numba", threads=threads)
@@ -156,7 +160,14 @@ def main(quick: bool = False, steps: int | None = None, repeats: int | None = No
                   f"stepping; start-up {row['startup_s']:.2f} s, file exchange "
                   f"{row['file_exchange_s']:.2f} s; numba / {name} = {ratio:.2f}", flush=True)
             save(f"{name}_{specimen.name}")
-    # scaling in N (one thread)
+    _scaling(out, reference, sizes, steps, repeats, save)
+    return out
+
+
+def _scaling(out, reference, sizes, steps, repeats, save) -> None:
+    """Cost per particle-step against N on one thread, and memory per particle."""
+    from shapematters import backends
+
     engine = backends.get("numba", threads=1)
     out["scaling"] = []
     for n in sizes:
@@ -175,7 +186,6 @@ def main(quick: bool = False, steps: int | None = None, repeats: int | None = No
     out["peak_rss_bytes"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     out["machine"]["load_average_at_end"] = _load()
     save("all")
-    return out
 
 
 def _cli() -> None:
@@ -186,8 +196,11 @@ def _cli() -> None:
     parser.add_argument("--steps", type=int, help="timed steps per 15 000-particle run")
     parser.add_argument("--repeats", type=int, help="timings per run (the best is kept)")
     parser.add_argument("--sizes", type=int, nargs="+", help="particle counts of the scaling")
+    parser.add_argument("--scaling-only", action="store_true",
+                        help="only the scaling in N (to bench_engine_scaling.json)")
     args = parser.parse_args()
-    main(args.quick, args.steps, args.repeats, tuple(args.sizes) if args.sizes else None)
+    main(args.quick, args.steps, args.repeats, tuple(args.sizes) if args.sizes else None,
+         args.scaling_only)
 
 
 if __name__ == "__main__":

@@ -74,29 +74,37 @@ def bond_jacobian(pos, quat, i, j, d0, r1, r2, r0, kr, ks, kb, kt):
     eps_u = 1e-6 * length
     eps_r = 1e-6
     jac = np.empty((12, 12))
-    p = pos.copy()
-    q = quat.copy()
+    # the two particles only (rows 0 and 1): copying the whole arrays made set-up O(N M)
+    # (hours at 200 000 particles)
+    p = np.empty((2, 3))
+    q = np.empty((2, 4))
+    p[0, :] = pos[i, :]
+    p[1, :] = pos[j, :]
+    q[0, :] = quat[i, :]
+    q[1, :] = quat[j, :]
+    p0 = p.copy()
+    q0 = q.copy()
     for col in range(12):
-        particle = i if col < 6 else j
+        particle = 0 if col < 6 else 1
         local = col % 6
         plus = np.empty(12)
         minus = np.empty(12)
         for sign in (1.0, -1.0):
             if local < 3:
-                p[particle, local] = pos[particle, local] + sign * eps_u
+                p[particle, local] = p0[particle, local] + sign * eps_u
             else:
-                w, x, y, z = _turn(quat[particle], local - 3, sign * eps_r)
+                w, x, y, z = _turn(q0[particle], local - 3, sign * eps_r)
                 q[particle, 0] = w
                 q[particle, 1] = x
                 q[particle, 2] = y
                 q[particle, 3] = z
-            f = _bond_forces(p, q, i, j, d0, r1, r2, r0, kr, ks, kb, kt)
+            f = _bond_forces(p, q, 0, 1, d0, r1, r2, r0, kr, ks, kb, kt)
             if sign > 0:
                 plus[:] = f
             else:
                 minus[:] = f
-            p[particle, :] = pos[particle, :]
-            q[particle, :] = quat[particle, :]
+            p[particle, :] = p0[particle, :]
+            q[particle, :] = q0[particle, :]
         step = eps_u if local < 3 else eps_r
         for row in range(12):
             jac[row, col] = -(plus[row] - minus[row]) / (2.0 * step)
