@@ -216,6 +216,28 @@ def _monotone(strain, force):
     return strain[unique], force[unique]
 
 
+def stiffness_on_window_of(result, reference) -> float:
+    """K_a of ``result`` read on the force window of ``reference`` (kN).
+
+    The slope of ``result``'s rising branch between 0.25 and 0.75 of the
+    reference's F_f (``reduction.STIFFNESS_WINDOW``), up to where it first reaches
+    that F_f.  Each engine's own K_a uses its own F_f: when the peaks differ (YADE's
+    moments never break bonds, so its peak comes later and higher) the two windows
+    cover different parts of the curve and compare different things; on the
+    reference's window they compare the same force range.
+    """
+    from shapematters.backends.reduction import stiffness_slope
+
+    f_ref = reference.peak_force_kN
+    force = result.history["force_kN"].to_numpy(dtype=float)
+    if not (np.isfinite(f_ref) and f_ref > 0 and len(force)):
+        return float("nan")
+    reached = np.nonzero(force >= f_ref)[0]
+    end = int(reached[0]) if len(reached) else int(np.nanargmax(force))
+    return stiffness_slope(result.history["strain"].to_numpy(dtype=float), force,
+                           peak=(f_ref, end))
+
+
 def difference_table(results: Sequence, reference: str | None = None):
     """One row per (specimen, mode, backend): outputs and differences to the reference backend."""
     import pandas as pd
@@ -240,10 +262,15 @@ def difference_table(results: Sequence, reference: str | None = None):
                "dt_s": r.provenance.get("dt_s"), "time_step": r.provenance.get("time_step", ""),
                "wall_time_s": r.provenance.get("wall_time_s"),
                "peak_force_rel_diff": np.nan, "stiffness_rel_diff": np.nan,
+               "stiffness_on_reference_window_kN": np.nan,
+               "stiffness_same_window_rel_diff": np.nan,
                "curve_l2_rel": np.nan, "target": "", "within_target": ""}
         if ref is not None:
             row["peak_force_rel_diff"] = r.peak_force_kN / ref.peak_force_kN - 1.0
             row["stiffness_rel_diff"] = r.stiffness_kN / ref.stiffness_kN - 1.0
+            same = stiffness_on_window_of(r, ref)
+            row["stiffness_on_reference_window_kN"] = same
+            row["stiffness_same_window_rel_diff"] = same / ref.stiffness_kN - 1.0
             row["curve_l2_rel"] = curve_distance(ref.history["strain"], ref.history["force_kN"],
                                                  r.history["strain"], r.history["force_kN"])
             targets = {out: tol for (a, b, out), tol in TARGETS.items()

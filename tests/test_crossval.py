@@ -56,6 +56,29 @@ def test_difference_table_and_targets():
     assert len(missed) == 1 and "esys vs numba" in missed[0] and "+20.0%" in missed[0]
 
 
+def test_stiffness_on_the_reference_window_compares_the_same_force_range():
+    """An engine whose curve follows the reference's but peaks 1.6x higher: its own K_a is
+    read on a window 1.6x higher (here on a curve that bends), the same-window K_a is not."""
+    ref = fake_result("numba")
+    strain = np.linspace(0.0, 0.04, 401)
+    # the reference's line (1 000 kN per unit strain) up to 8 kN, then softer to 16 kN
+    force = np.where(strain <= 0.008, 1000.0 * strain, 8.0 + 250.0 * (strain - 0.008))
+    force = np.minimum(force, 16.0)
+    history = ref.history.iloc[:0].reindex(range(len(strain)))
+    history = history.assign(time_s=np.arange(len(strain)) * 1e-6, displacement_mm=strain * 10,
+                             strain=strain, force_kN=force, force_top_kN=force,
+                             force_bottom_kN=force, kinetic_energy_J=0.0, stored_energy_J=1.0,
+                             bonds_broken=0)
+    late = Result.from_history(specimen="s1", mode="dynamic", backend="yade", h0_mm=10.0,
+                               history=history, provenance={})
+    ref = fake_result("numba", mode="dynamic")
+    table = crossval.difference_table([ref, late]).set_index("backend")
+    assert ref.stiffness_kN == pytest.approx(1000.0, rel=1e-9)
+    assert table.loc["yade", "stiffness_rel_diff"] < -0.3  # its own window reaches 12 kN
+    assert table.loc["yade", "stiffness_same_window_rel_diff"] == pytest.approx(0.0, abs=1e-9)
+    assert table.loc["numba", "stiffness_same_window_rel_diff"] == pytest.approx(0.0, abs=1e-12)
+
+
 def test_write_outputs(tmp_path):
     import xarray as xr
 
