@@ -4,15 +4,19 @@ One function per output, used by every backend, so that engines differ only in
 their physics, never in how a curve is read.
 
 * F_f (kN): the failure force.  Static: the first crack, the first running
-  maximum of the mean platen force that is followed by a drop of
-  ``FAILURE_DROP`` (5 %) of it and is at least ``FAILURE_LEVEL`` (half) of the
-  largest force of the run (so seating and noise do not count); the largest
-  force if no such drop occurs.  After the first crack a coarse packing under
-  flat platens crushes and reloads, so the later maxima depend on the loading
-  rate; the first crack does not (measured: the disk at 12 particles across
-  gives 1.247, 1.221, 1.218 kN at 0.2, 0.1, 0.05 m/s, while the largest force
-  of the run is 1.46, 1.56, 2.06 kN; benchmarks/platen_speed.py).  Dynamic: the
-  peak of the rod force.
+  maximum of the mean platen force followed by a fall of ``FAILURE_DROP`` (5 %)
+  below it during which at least ``min_broken`` bonds broke (0.5 % of the
+  bonds, the failure rule's count, :func:`failure_min_broken`): a load drop
+  that breaks nothing, a fragment seating, tipping or sliding, or a few broken
+  contact bonds, is not a crack.  The largest force when no such fall occurs.
+  After the first crack a coarse packing under flat platens crushes and
+  reloads, so the later maxima depend on the loading rate; the first crack
+  does not (the disk at 12 particles across: 1.2515 and 1.2371 kN at 0.1 and
+  0.05 m/s, while the largest force of the run is 1.56 and 2.06 kN;
+  benchmarks/platen_speed.py).  Without a bond count (histories of other
+  tools) the crack is the first such fall from a maximum of at least
+  ``FAILURE_LEVEL`` (half) of the largest force.  Dynamic: the peak of the
+  rod force.
   A static history is read up to the failure that ends the run
   (:func:`failure_index`, the stop rule of every engine), so the first crack
   of a run continued past failure is the same as that of a run stopped there.
@@ -89,24 +93,33 @@ def peak_force(force: np.ndarray) -> tuple[float, int]:
     return float(force[index]), index
 
 
-def first_crack(force: np.ndarray, drop: float = FAILURE_DROP,
+def first_crack(force: np.ndarray, bonds_broken: np.ndarray | None = None,
+                min_broken: int = 1, drop: float = FAILURE_DROP,
                 level: float = FAILURE_LEVEL) -> tuple[float, int]:
-    """(value, index) of the first running maximum >= level * max followed by a fall of ``drop``.
+    """(value, index) of the first running maximum followed by a fall of ``drop`` below it.
 
-    The largest force of the history (:func:`peak_force`) when no such fall occurs.
+    With ``bonds_broken`` (the cumulative count per record) the fall must break at
+    least ``min_broken`` bonds after the maximum; without it the maximum must be at
+    least ``level`` times the largest force.  The largest force of the history
+    (:func:`peak_force`) when no such fall occurs.
     """
     force = np.asarray(force, dtype=float)
     top, i_top = peak_force(force)
     if i_top < 0:
         return top, i_top
+    broken = None if bonds_broken is None else np.asarray(bonds_broken, dtype=float)
     best, i_best = -np.inf, -1
     for i, value in enumerate(force):
         if not np.isfinite(value):
             continue
         if value > best:
             best, i_best = value, i
-        elif best >= level * top and value < (1.0 - drop) * best:
-            return float(best), i_best
+        elif value < (1.0 - drop) * best:
+            if broken is None:
+                if best >= level * top:
+                    return float(best), i_best
+            elif broken[i] - broken[i_best] >= min_broken:
+                return float(best), i_best
     return top, i_top
 
 
@@ -140,9 +153,15 @@ def stiffness_slope(strain: np.ndarray, force: np.ndarray,
 
 
 def paper_outputs(strain: np.ndarray, force_kN: np.ndarray, h0_mm: float,
-                  mode: str = "static") -> dict[str, float]:
-    """The paper's four outputs from a force (kN) vs axial strain (-) history of a mode."""
-    peak = first_crack(force_kN) if mode == "static" else peak_force(force_kN)
+                  mode: str = "static", bonds_broken: np.ndarray | None = None,
+                  min_broken: int = 1) -> dict[str, float]:
+    """The paper's four outputs from a force (kN) vs axial strain (-) history of a mode.
+
+    ``bonds_broken`` and ``min_broken``: the static first crack's breakage test
+    (:func:`first_crack`).
+    """
+    peak = (first_crack(force_kN, bonds_broken, min_broken) if mode == "static"
+            else peak_force(force_kN))
     f_peak = peak[0]
     k_a = stiffness_slope(strain, force_kN, peak=peak)
     # kN / mm^2 = 1e3 N / 1e-6 m^2 = 1e9 Pa = 1e3 MPa = 1 GPa

@@ -93,14 +93,20 @@ class Result:
     def from_history(cls, *, specimen: str, mode: str, backend: str, h0_mm: float,
                      history: pd.DataFrame, events: pd.DataFrame | None = None,
                      snapshots: dict | None = None, quality: dict | None = None,
-                     provenance: dict | None = None) -> Result:
-        """Build a result, reducing the history with the shared reduction functions."""
+                     provenance: dict | None = None, min_broken: int | None = None) -> Result:
+        """Build a result, reducing the history with the shared reduction functions.
+
+        ``min_broken``: bonds a static load drop must break to be the first crack
+        (``reduction.failure_min_broken`` of the run's bonds); None reads the first
+        crack without the history's bond count.
+        """
         missing = [c for c in HISTORY_COLUMNS if c not in history.columns]
         if missing:
             raise ValueError(f"history lacks columns {missing}")
         history = normalise_history(history)
+        broken = None if min_broken is None else history["bonds_broken"].to_numpy()
         outputs = paper_outputs(history["strain"].to_numpy(), history["force_kN"].to_numpy(),
-                                h0_mm, mode)
+                                h0_mm, mode, broken, 1 if min_broken is None else min_broken)
         if events is None:
             events = pd.DataFrame({c: pd.Series(dtype=float if c not in ("mode", "bond")
                                                 else object) for c in EVENT_COLUMNS})

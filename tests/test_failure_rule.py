@@ -100,5 +100,6 @@ def test_numba_stops_at_the_reference_failure_and_a_longer_run_agrees(tiny):
     assert failure_index(longer["force_kN"], longer["bonds_broken"],
                          QUICK_STATIC.stop_fraction, min_broken) == k
     cut = longer.iloc[: k + 1]
-    assert paper_outputs(cut["strain"].to_numpy(), cut["force_kN"].to_numpy(),
-                         tiny.h0_mm)["peak_force_kN"] == result.peak_force_kN
+    assert paper_outputs(cut["strain"].to_numpy(), cut["force_kN"].to_numpy(), tiny.h0_mm,
+                         "static", cut["bonds_broken"].to_numpy(),
+                         min_broken)["peak_force_kN"] == result.peak_force_kN

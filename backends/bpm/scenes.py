@@ -484,7 +484,8 @@ class Simulation:
         events = self.events_frame()
         result = Result.from_history(specimen=self.specimen.name, mode=mode,
                                      backend=backend_name, h0_mm=self.specimen.h0_mm,
-                                     history=history, events=events)
+                                     history=history, events=events,
+                                     min_broken=int(self.par[S.STOP_MIN_BROKEN]))
         peak_N = result.peak_force_kN * KN if math.isfinite(result.peak_force_kN) else 0.0
         snaps, meta = self.snapshots(peak_N)
         result.snapshots = snaps
