@@ -13,7 +13,7 @@ their physics, never in how a curve is read.
   reloads, so the later maxima depend on the loading rate; the first crack
   does not (the disk at 12 particles across: 1.2515 and 1.2371 kN at 0.1 and
   0.05 m/s, while the largest force of the run is 1.56 and 2.06 kN;
-  benchmarks/platen_speed.py).  Without a bond count (histories of other
+  backends/scenes.py has the whole table).  Without a bond count (histories of other
   tools) the crack is the first such fall from a maximum of at least
   ``FAILURE_LEVEL`` (half) of the largest force.  Dynamic: the peak of the
   rod force.

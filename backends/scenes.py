@@ -47,13 +47,26 @@ class StaticScene:
     The paper loaded at 1 mm/s, which would take ~1e6 steps per test.  The rule for
     the default speed is the fastest at which F_f changes by less than 2 % when the
     speed is halved (``benchmarks/platen_speed.py``, 12 particles across, seed 0).
-    Measured: the disk's first crack 1.247 / 1.221 / 1.2175 / 1.2175 kN at 0.2 / 0.1
-    / 0.05 / 0.025 m/s; rock_011's 0.275 / 0.1463 / 0.14625 kN at 0.2 / 0.1 / 0.05;
-    rock_004's largest force 0.350 / 0.357 / 0.358 kN at 0.2 / 0.1 / 0.05, but its
-    first crack 0.357 kN at 0.1 and 0.184 kN at 0.05 m/s (a load drop at 51 % of the
-    run's maximum, just above the first-crack level, counts at 0.05 and not at 0.1):
-    the rule holds from 0.1 m/s on the disk and rock_011, and for rock_004's largest
-    force; the default 0.05 m/s keeps a factor of two below that.
+    Measured 2026-12-17 (F_f the first crack that breaks bonds, failure rule of 0.5 %
+    of the bonds), at 0.2 / 0.1 / 0.05 / 0.025 m/s:
+
+    ========  ===================================  ======================
+    specimen  F_f (kN)                             change when halved
+    ========  ===================================  ======================
+    disk      1.2615 / 1.2515 / 1.2371 / 1.2294    0.8 %, 1.2 %, 0.6 %
+    rock_004  0.3502 / 0.3568 / 0.3575             1.9 %, 0.2 %
+    rock_011  0.2755 / 0.2319 / 0.2842             19 %, 18 %
+    ========  ===================================  ======================
+
+    rock_011 stands on one sphere: its first failure is that support (a few bonds),
+    after which it tips, loses contact and is reloaded in another pose, a path that
+    changes with the rate, so no speed converges its F_f at this resolution.  On the
+    disk and rock_004 0.2 m/s meets the rule by 1.9 %, at the bound within the noise of
+    a single packing; the default 0.1 m/s is the fastest with a margin (1.2 % and
+    0.2 %), and costs half the steps of 0.05 m/s.  K_a converges on the disk (353.0 kN
+    at every speed) but not on rock_004 (35.8 / 28.6 / 25.3 kN): its window, 25-75 % of
+    F_f, takes in pre-peak load drops whose size depends on the rate.  Table:
+    ``benchmarks/results/platen_speed.csv``.
 
     ``stop_min_broken_fraction`` (0.5 % of the bonds, at least one) keeps the stop
     rule from firing on load drops that break nothing: rock_012 at 12 across (1 956
@@ -67,7 +80,7 @@ class StaticScene:
     sideways (the disk at 12 across peaked at 0.49 kN with no bond broken).
     """
 
-    platen_speed_m_s: float = 0.05
+    platen_speed_m_s: float = 0.1
     platen_friction: float = 0.3
     ramp_time_fraction: float = 0.1
     ramp_strain: float = 0.02
