@@ -88,11 +88,15 @@ def test_numba_stops_at_the_reference_failure_and_a_longer_run_agrees(tiny):
     i_peak = int(np.argmax(hist["force_kN"].to_numpy()))
     assert hist["bonds_broken"].iloc[-1] - hist["bonds_broken"].iloc[i_peak] >= min_broken
 
+    from shapematters.backends.bpm.engine import _threads
     from shapematters.backends.material import load_material
 
-    sim = engine._simulation("static", tiny, QUICK_STATIC, load_material(), 1)
-    sim.run(max_steps=result.provenance["steps"] + 40 * QUICK_STATIC.record_every,
-            stop_rules=False)
+    # one thread, as run_static uses below 10 000 particles (on a loaded machine a
+    # parallel step of a small packing waits for a descheduled thread)
+    with _threads(1):
+        sim = engine._simulation("static", tiny, QUICK_STATIC, load_material(), 1)
+        sim.run(max_steps=result.provenance["steps"] + 40 * QUICK_STATIC.record_every,
+                stop_rules=False)
     longer = sim.result("static", "numba", "test", {}).history
     assert len(longer) > len(hist)
     np.testing.assert_array_equal(longer["force_kN"].to_numpy()[: len(hist)],
