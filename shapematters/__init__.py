@@ -10,7 +10,20 @@ repository):
 ``shapematters.report``       the Quarto report that regenerates every table/figure
 """
 
+import os
+import sys
 from importlib.metadata import PackageNotFoundError, version
+
+# Numba's threading layer: OpenMP first.  Numba prefers TBB when it finds one, and
+# Debian's yade package installs libtbb12; with it, a process that ran our parallel
+# kernels hung at exit in TBB's finalize (spinning in sched_yield) on a loaded 2-core
+# machine, twice in three test-suite runs (2026-12-17).  The engines' results do not
+# depend on the layer (each particle's forces are summed in an order fixed by the
+# packing).  A user's NUMBA_THREADING_LAYER(_PRIORITY) is left alone.
+if not {"NUMBA_THREADING_LAYER", "NUMBA_THREADING_LAYER_PRIORITY"} & set(os.environ):
+    os.environ["NUMBA_THREADING_LAYER_PRIORITY"] = "omp tbb workqueue"
+    if "numba" in sys.modules:  # imported before us: its config has read the environment
+        sys.modules["numba"].config.THREADING_LAYER_PRIORITY = ["omp", "tbb", "workqueue"]
 
 try:
     __version__ = version("shapematters")
