@@ -654,8 +654,7 @@ class ExternalBackend:
         return Result.from_history(specimen=specimen.name, mode=mode, backend=self.name,
                                    h0_mm=h0, history=history, events=events,
                                    snapshots=snapshots, quality=quality, provenance=provenance,
-                                   min_broken=failure_min_broken(
-                                       specimen.n_bonds, scene.stop_min_broken_fraction)
+                                   min_broken=params["static"]["stop_min_broken"]
                                    if mode == "static" else None)
 
     def _ports(self, workdir: Path) -> dict:

@@ -66,7 +66,11 @@ class StaticScene:
     0.2 %), and costs half the steps of 0.05 m/s.  K_a converges on the disk (353.0 kN
     at every speed) but not on rock_004 (35.8 / 28.6 / 25.3 kN): its window, 25-75 % of
     F_f, takes in pre-peak load drops whose size depends on the rate.  Table:
-    ``benchmarks/results/platen_speed.csv``.
+    ``benchmarks/results/platen_speed.csv``, assembled from the saved histories of
+    these runs with ``reduction.failure_index`` and ``paper_outputs`` (rock_004 at
+    0.05 m/s ran with a lower stop fraction and is cut at its failure record, the same
+    history as a default run by the prefix test of ``tests/test_failure_rule.py``);
+    ``benchmarks/platen_speed.py`` reruns every speed.
 
     ``stop_min_broken_fraction`` (0.5 % of the bonds, at least one) keeps the stop
     rule from firing on load drops that break nothing: rock_012 at 12 across (1 956

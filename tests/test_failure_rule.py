@@ -32,12 +32,14 @@ def test_drops_that_break_nothing_are_not_failure():
     assert old[2] == 9 and old[1] == 8 and old[0] == 7
     # a bond broke after the 5 N peak only at index 9, and the force came back at 10
     assert failure_index(force, broken, 0.5, min_broken=1) == 17
-    # the first three drops broke at most one bond after their peak: not failure with 2
+    # the split: 100 -> 30, 20, 10 with 56+ bonds broken after the peak
     k = failure_index(force, broken, 0.5, min_broken=10)
-    assert k == 17  # the split: 100 -> 30, 20, 10 with 56+ bonds broken after the peak
+    assert k == 17
     assert failure_index(force, broken, 0.5, min_broken=100) == -1
-    # the reading of F_f is the first crack before failure, here the peak of the split
-    assert first_crack(force[: k + 1])[0] == 100.0
+    # F_f as every engine reads it (the bond-breaking first crack up to failure): the peak
+    # of the split; the tipping drop from 5 N broke one bond, a crack only if one is enough
+    assert first_crack(force[: k + 1], broken[: k + 1], min_broken=10) == (100.0, 13)
+    assert first_crack(force[: k + 1], broken[: k + 1], min_broken=1) == (5.0, 6)
 
 
 def test_minimum_breakage_is_a_fraction_of_the_bonds_and_at_least_one():
