@@ -116,7 +116,8 @@ def run_key(specimen, mode: str, backend, scene_options: dict, options: dict) ->
 def run(specimens: Iterable, backends: Sequence[str] = ("numba", "esys", "yade"),
         modes: Sequence[str] = ("static", "dynamic"), backend_options: dict | None = None,
         scene_options: dict | None = None, show_progress: bool | None = None,
-        run_dir: str | os.PathLike | None = None, same_time_step: bool = True) -> list:
+        run_dir: str | os.PathLike | None = None, same_time_step: bool = True,
+        max_steps_factor: float | None = 3.0) -> list:
     """Run every backend on every specimen and mode; the same packing for all engines.
 
     ``backend_options`` maps a backend name to keyword arguments of its
@@ -126,7 +127,14 @@ def run(specimens: Iterable, backends: Sequence[str] = ("numba", "esys", "yade")
     first backend's) of the same specimen and mode, so the time step is not one
     of the differences; each engine still checks it against its own critical
     time step, and one that refuses it runs with its own (``provenance
-    ["time_step"]`` says which).  With ``run_dir``, each result
+    ["time_step"]`` says which).  With ``max_steps_factor`` (default 3), the
+    other engines of a static comparison stop at that many times the reference
+    run's steps (at most the scene's ``max_steps``): an engine whose bonds hold
+    where the reference's broke (YADE's moments never break a bond) would
+    otherwise load on to the 15 % strain limit, hours of stepping that compare
+    nothing; such a run ends with ``stop_reason`` "max_steps" and its F_f is
+    a lower bound.  ``None`` leaves every engine to the scene's own limits.
+    With ``run_dir``, each result
     is stored there as a run file ``SPECIMEN-MODE-BACKEND-KEY.nc`` (KEY from
     :func:`run_key`) as soon as it is done, and a stored run with the same key
     is read instead of rerun: an interrupted cross-validation resumes, and
@@ -162,6 +170,14 @@ def run(specimens: Iterable, backends: Sequence[str] = ("numba", "esys", "yade")
         if same_time_step and name != reference and "dt_s" not in overrides and ref:
             overrides["dt_s"] = float(ref.provenance["dt_s"])
             time_step = f"reference ({reference})"
+        if (mode == "static" and max_steps_factor is not None and name != reference and ref
+                and "max_steps" not in overrides):
+            from shapematters.backends.scenes import StaticScene
+
+            default = StaticScene().replace(**overrides).max_steps
+            cap = int(np.ceil(max_steps_factor * int(ref.provenance["steps"])))
+            if cap < default:
+                overrides["max_steps"] = cap
         stored = None
         if folder is not None:
             key = run_key(specimen, mode, engines[name], overrides,
@@ -260,6 +276,7 @@ def difference_table(results: Sequence, reference: str | None = None):
                "n_bonds": r.provenance.get("n_bonds"),
                "bonds_broken": len(r.events), "steps": r.provenance.get("steps"),
                "dt_s": r.provenance.get("dt_s"), "time_step": r.provenance.get("time_step", ""),
+               "stop_reason": r.provenance.get("stop_reason", ""),
                "wall_time_s": r.provenance.get("wall_time_s"),
                "peak_force_rel_diff": np.nan, "stiffness_rel_diff": np.nan,
                "stiffness_on_reference_window_kN": np.nan,

@@ -236,3 +236,38 @@ def test_same_time_step_and_the_fallback_to_an_engines_own(monkeypatch, tmp_path
                        show_progress=False, same_time_step=False)
     assert Recording.seen == [1.0, None]
     assert {r.provenance["time_step"] for r in own} == {"own"}
+
+
+def test_other_engines_stop_at_a_multiple_of_the_reference_steps(monkeypatch):
+    """Static runs of the others are capped at ceil(F x reference steps); None: the scene's."""
+    import toy_backend
+
+    from shapematters import backends
+    from shapematters.backends import Specimen
+    from shapematters.backends.scenes import StaticScene
+
+    class Capped(toy_backend.ToyBackend):
+        name = "capped"
+        seen: list = []
+
+        def _run_static(self, specimen, scene, material, seed):
+            Capped.seen.append(scene.max_steps)
+            return super()._run_static(specimen, scene, material, seed)
+
+    monkeypatch.setattr(toy_backend, "Capped", Capped, raising=False)
+    monkeypatch.setitem(backends.REGISTRY, "toy", "toy_backend:ToyBackend")
+    monkeypatch.setitem(backends.REGISTRY, "capped", "toy_backend:Capped")
+    pair = Specimen.from_packing([[0, 0, 0.5], [0, 0, 1.5]], [0.5, 0.5], name="pair")
+    results = crossval.run([pair], backends=("toy", "capped"), modes=("static",),
+                           show_progress=False, max_steps_factor=2.5)
+    toy_steps = results[0].provenance["steps"]  # 81 records of the toy curve
+    assert Capped.seen == [int(np.ceil(2.5 * toy_steps))] == [203]
+    crossval.run([pair], backends=("toy", "capped"), modes=("static",), show_progress=False,
+                 max_steps_factor=None)
+    assert Capped.seen[-1] == StaticScene().max_steps
+    # a cap above the scene's own limit leaves the scene's
+    crossval.run([pair], backends=("toy", "capped"), modes=("static",), show_progress=False,
+                 max_steps_factor=1e6)
+    assert Capped.seen[-1] == StaticScene().max_steps
+    table = crossval.difference_table(results)
+    assert "stop_reason" in table.columns

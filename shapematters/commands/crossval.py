@@ -68,6 +68,11 @@ def register(subparsers):
     parser.add_argument("--own-time-steps", action="store_true",
                         help="let every engine choose its own time step (default: all use "
                         "the reference engine's, so dt is not one of the differences)")
+    parser.add_argument("--max-steps-factor", type=float, default=3.0, metavar="F",
+                        help="static runs of the other engines stop at F times the reference "
+                        "run's steps (default 3; 0: the scene's own limit). An engine whose "
+                        "bonds hold where the reference's broke then ends with stop_reason "
+                        "max_steps and a lower-bound F_f instead of loading to 15 %% strain")
     parser.add_argument("--threads", type=int, default=1, metavar="N",
                         help="threads of each engine run (numba, yade; default 1: the "
                         "comparison is of numbers, and results do not depend on it)")
@@ -92,6 +97,9 @@ def run(args) -> int:
         scene_options["static"]["platen_speed_m_s"] = args.platen_speed
     if args.max_duration is not None:
         scene_options["dynamic"]["max_duration_s"] = args.max_duration
+    if args.max_steps_factor < 0 or 0 < args.max_steps_factor < 1:
+        raise InputError(f"--max-steps-factor must be 0 (no cap) or >= 1, got "
+                         f"{args.max_steps_factor}")
     if args.threads < 1:
         raise InputError(f"--threads must be >= 1, got {args.threads}")
     backend_options = {"numba": {"threads": args.threads}, "yade": {"threads": args.threads},
@@ -104,7 +112,8 @@ def run(args) -> int:
     results = crossval.run(specimens, backends=args.backends, modes=args.modes,
                            backend_options=backend_options, scene_options=scene_options,
                            run_dir=Path(args.out) / "runs",
-                           same_time_step=not args.own_time_steps)
+                           same_time_step=not args.own_time_steps,
+                           max_steps_factor=args.max_steps_factor or None)
     paths = crossval.write_outputs(results, args.out)
     table = crossval.difference_table(results)
     columns = ["specimen", "mode", "backend", "peak_force_kN", "stiffness_kN",
