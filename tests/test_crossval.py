@@ -119,6 +119,9 @@ def test_unknown_backend_and_mode_are_refused(tmp_path, capsys):
     assert main(["crossval", "--modes", "quasi", "--specimens", "x",
                  "--specimen-dir", str(tmp_path)]) == 1
     assert "unknown mode 'quasi'" in capsys.readouterr().err
+    assert main(["crossval", "--max-steps-factor", "0.5", "--specimens", "x",
+                 "--specimen-dir", str(tmp_path)]) == 1
+    assert "--max-steps-factor must be 0 (no cap) or >= 1, got 0.5" in capsys.readouterr().err
 
 
 def test_missing_specimen_names_the_files_looked_for(tmp_path):

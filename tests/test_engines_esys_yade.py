@@ -178,7 +178,7 @@ def test_static_run_end_to_end(name, static_results, fcc):
     assert res.peak_force_kN > 0 and res.stiffness_kN > 0
     assert res.strength_MPa == pytest.approx(res.peak_force_kN / fcc.h0_mm**2 * 1e3)
     assert res.modulus_GPa == pytest.approx(res.stiffness_kN / fcc.h0_mm**2)
-    assert res.provenance["stop_reason"] == "post_peak_drop"
+    assert res.provenance["stop_reason"] == "force_drop"
     broken = res.history["bonds_broken"].to_numpy()
     assert (np.diff(broken) >= 0).all() and broken[-1] == len(res.events)
     assert set(res.events["mode"]) <= {"tensile", "shear"}

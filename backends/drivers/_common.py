@@ -186,7 +186,7 @@ class StaticStopRule:
                 broken - self.peak_broken >= self.min_broken:
             self.below += 1
             if self.below >= self.records:
-                return "post_peak_drop"
+                return "force_drop"  # the Numba engine's name for the same stop
         else:
             self.below = 0
         return None

@@ -89,6 +89,9 @@ def run(args) -> int:
     for mode in args.modes:
         if mode not in ("static", "dynamic"):
             raise InputError(f"unknown mode {mode!r} in --modes; use static and/or dynamic")
+    if args.max_steps_factor < 0 or 0 < args.max_steps_factor < 1:
+        raise InputError(f"--max-steps-factor must be 0 (no cap) or >= 1, got "
+                         f"{args.max_steps_factor}")
     crossval.check_available(args.backends)  # before any packing work
     specimens = crossval.load_specimens(args.specimens, args.specimen_dir,
                                         particles_across=args.particles_across, seed=args.seed)
@@ -97,9 +100,6 @@ def run(args) -> int:
         scene_options["static"]["platen_speed_m_s"] = args.platen_speed
     if args.max_duration is not None:
         scene_options["dynamic"]["max_duration_s"] = args.max_duration
-    if args.max_steps_factor < 0 or 0 < args.max_steps_factor < 1:
-        raise InputError(f"--max-steps-factor must be 0 (no cap) or >= 1, got "
-                         f"{args.max_steps_factor}")
     if args.threads < 1:
         raise InputError(f"--threads must be >= 1, got {args.threads}")
     backend_options = {"numba": {"threads": args.threads}, "yade": {"threads": args.threads},
