@@ -207,6 +207,45 @@ def run(specimens: Iterable, backends: Sequence[str] = ("numba", "esys", "yade")
     return results
 
 
+def collect_runs(run_dirs: Sequence[str | os.PathLike], specimens: Sequence[str] | None = None,
+                 modes: Sequence[str] | None = None,
+                 backends: Sequence[str] | None = None) -> list:
+    """The stored runs of several run directories, as one list of results (nothing is run).
+
+    Engines of one comparison may run in separate invocations (one engine per
+    machine, or capped differently); this gathers their run files
+    ``SPECIMEN-MODE-BACKEND-KEY.nc``.  ``specimens``, ``modes`` and
+    ``backends`` filter (``None``: all).  Two different runs of the same
+    (specimen, mode, backend) are refused (which one is meant is ambiguous);
+    the same run stored in two directories (equal key) is read once.
+    """
+    from shapematters.cube import read_run
+
+    chosen: dict[tuple[str, str, str], Path] = {}
+    for folder in map(Path, run_dirs):
+        if not folder.is_dir():
+            raise InputError(f"run directory {folder} does not exist; pass the runs/ folder of "
+                             "an earlier `shapematters crossval --out DIR`")
+        for path in sorted(folder.glob("*.nc")):
+            parts = path.stem.rsplit("-", 3)
+            if len(parts) != 4:
+                continue  # not a run file of crossval.run
+            specimen, mode, backend, _ = parts
+            if ((specimens is not None and specimen not in specimens)
+                    or (modes is not None and mode not in modes)
+                    or (backends is not None and backend not in backends)):
+                continue
+            seen = chosen.get((specimen, mode, backend))
+            if seen is not None and seen.name != path.name:
+                raise InputError(f"two different runs of {specimen}/{mode}/{backend}: {seen} and "
+                                 f"{path}; collect from directories that hold one of them")
+            chosen[(specimen, mode, backend)] = path
+    if not chosen:
+        raise InputError(f"no run files in {', '.join(map(str, run_dirs))} for the specimens, "
+                         "modes and backends asked")
+    return [read_run(chosen[key]) for key in sorted(chosen)]
+
+
 # --------------------------------------------------------------------------- comparing
 def curve_distance(strain_a, force_a, strain_b, force_b, n: int = 200) -> float:
     """RMS difference of two force-strain curves on a common strain grid, / peak of ``a``."""
@@ -261,9 +300,12 @@ def difference_table(results: Sequence, reference: str | None = None):
     results = list(results)
     if not results:
         raise InputError("no results to compare")
+    names = [r.backend for r in results]
     if reference is None:
-        names = [r.backend for r in results]
         reference = "numba" if "numba" in names else names[0]
+    elif reference not in names:
+        raise InputError(f"the reference backend {reference!r} has no results here (backends: "
+                         f"{', '.join(sorted(set(names)))}); put it first in --backends")
     index = {(r.specimen, r.mode, r.backend): r for r in results}
     rows = []
     for (specimen, mode, backend), r in index.items():
@@ -345,8 +387,12 @@ def plot_curves(results: Sequence, path: str | os.PathLike) -> Path:
     return path
 
 
-def write_outputs(results: Sequence, out_dir: str | os.PathLike) -> dict[str, Path]:
-    """``crossval.nc`` (cube of all results), ``crossval_differences.csv``, ``crossval.png``."""
+def write_outputs(results: Sequence, out_dir: str | os.PathLike,
+                  reference: str | None = None) -> dict[str, Path]:
+    """``crossval.nc`` (cube of all results), ``crossval_differences.csv``, ``crossval.png``.
+
+    ``reference``: the backend the differences are taken to (see :func:`difference_table`).
+    """
     from shapematters.cube import build_cube, write_cube
     from shapematters.io import write_text_atomic
 
@@ -355,6 +401,7 @@ def write_outputs(results: Sequence, out_dir: str | os.PathLike) -> dict[str, Pa
     paths = {"cube": out / "crossval.nc", "table": out / "crossval_differences.csv",
              "figure": out / "crossval.png"}
     write_cube(paths["cube"], build_cube(results))
-    write_text_atomic(paths["table"], difference_table(results).to_csv(index=False))
+    write_text_atomic(paths["table"],
+                      difference_table(results, reference).to_csv(index=False))
     plot_curves(results, paths["figure"])
     return paths

@@ -274,3 +274,50 @@ def test_other_engines_stop_at_a_multiple_of_the_reference_steps(monkeypatch):
     assert Capped.seen[-1] == StaticScene().max_steps
     table = crossval.difference_table(results)
     assert "stop_reason" in table.columns
+
+
+def test_collect_gathers_runs_of_separate_invocations(tmp_path, monkeypatch, capsys):
+    """One invocation per engine, then --collect: the same table as one joint invocation."""
+    import toy_backend
+
+    from shapematters import backends
+    from shapematters.cli import main
+    from shapematters.errors import InputError
+
+    class Other(toy_backend.ToyBackend):
+        name = "other"
+
+        def _curve(self, specimen, mode):
+            result = super()._curve(specimen, mode)
+            result.history["force_kN"] *= 1.1
+            return type(result).from_history(specimen=result.specimen, mode=mode,
+                                             backend=self.name, h0_mm=result.h0_mm,
+                                             history=result.history,
+                                             provenance=result.provenance)
+
+    monkeypatch.setattr(toy_backend, "Other", Other, raising=False)
+    monkeypatch.setitem(backends.REGISTRY, "toy", "toy_backend:ToyBackend")
+    monkeypatch.setitem(backends.REGISTRY, "other", "toy_backend:Other")
+    _save_fcc2(tmp_path)
+    common = ["--specimens", "fcc2", "--modes", "static", "--specimen-dir", str(tmp_path)]
+    assert main(["crossval", "--backends", "toy,other", *common,
+                 "--out", str(tmp_path / "joint")]) == 0
+    assert main(["crossval", "--backends", "toy", *common, "--out", str(tmp_path / "a")]) == 0
+    assert main(["crossval", "--backends", "toy,other", *common,
+                 "--out", str(tmp_path / "b")]) == 0
+    runs = f"{tmp_path / 'a' / 'runs'},{tmp_path / 'b' / 'runs'}"
+    assert main(["crossval", "--collect", runs, "--backends", "toy,other", *common,
+                 "--out", str(tmp_path / "collected")]) == 0
+    joint = pd.read_csv(tmp_path / "joint" / "crossval_differences.csv")
+    collected = pd.read_csv(tmp_path / "collected" / "crossval_differences.csv")
+    pd.testing.assert_frame_equal(collected, joint)
+    assert collected.set_index("backend").loc["other", "peak_force_rel_diff"] == pytest.approx(0.1)
+    # filtered by --backends; a different run of the same engine is refused, by name
+    only = crossval.collect_runs([tmp_path / "b" / "runs"], backends=["other"])
+    assert [r.backend for r in only] == ["other"]
+    stored = next((tmp_path / "a" / "runs").glob("fcc2-static-toy-*.nc"))
+    stored.rename(stored.with_name("fcc2-static-toy-0000000000000000.nc"))
+    with pytest.raises(InputError, match="two different runs of fcc2/static/toy"):
+        crossval.collect_runs([tmp_path / "a" / "runs", tmp_path / "b" / "runs"])
+    assert main(["crossval", "--collect", str(tmp_path / "nowhere"), *common]) == 1
+    assert "run directory" in capsys.readouterr().err

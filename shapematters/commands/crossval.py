@@ -25,6 +25,10 @@ in every requested mode with the same scene and material, and write to OUT:
                               version, material and scene (an interrupted
                               cross-validation resumes where it stopped)
 
+With --collect DIR,DIR the runs already stored in those runs/ folders (for
+example one invocation per engine) are gathered and written to OUT as above;
+nothing is run.
+
 Specimens are read from --specimen-dir: NAME.npz (a saved Specimen) as it is,
 else NAME.stl/.ply/.obj/.off packed with --particles-across.  A missing engine
 is a one-line error naming its apt-get command.
@@ -76,6 +80,9 @@ def register(subparsers):
     parser.add_argument("--threads", type=int, default=1, metavar="N",
                         help="threads of each engine run (numba, yade; default 1: the "
                         "comparison is of numbers, and results do not depend on it)")
+    parser.add_argument("--collect", type=_csv, default=None, metavar="DIRS",
+                        help="run nothing: gather the run files of these runs/ folders "
+                        "(comma separated), filtered by --specimens, --modes and --backends")
     parser.add_argument("--out", default="crossval", metavar="DIR",
                         help="output directory (default: ./crossval)")
     parser.set_defaults(func=run)
@@ -92,6 +99,9 @@ def run(args) -> int:
     if args.max_steps_factor < 0 or 0 < args.max_steps_factor < 1:
         raise InputError(f"--max-steps-factor must be 0 (no cap) or >= 1, got "
                          f"{args.max_steps_factor}")
+    if args.collect is not None:
+        results = crossval.collect_runs(args.collect, args.specimens, args.modes, args.backends)
+        return _report(crossval, results, args.out, args.backends[0])
     crossval.check_available(args.backends)  # before any packing work
     specimens = crossval.load_specimens(args.specimens, args.specimen_dir,
                                         particles_across=args.particles_across, seed=args.seed)
@@ -114,8 +124,12 @@ def run(args) -> int:
                            run_dir=Path(args.out) / "runs",
                            same_time_step=not args.own_time_steps,
                            max_steps_factor=args.max_steps_factor or None)
-    paths = crossval.write_outputs(results, args.out)
-    table = crossval.difference_table(results)
+    return _report(crossval, results, args.out, args.backends[0])
+
+
+def _report(crossval, results, out, reference) -> int:
+    paths = crossval.write_outputs(results, out, reference)
+    table = crossval.difference_table(results, reference)
     columns = ["specimen", "mode", "backend", "peak_force_kN", "stiffness_kN",
                "peak_force_rel_diff", "stiffness_rel_diff", "curve_l2_rel", "within_target"]
     print(table[columns].to_string(index=False, float_format=lambda x: f"{x:.4g}"))
