@@ -370,11 +370,16 @@ def plot_curves(results: Sequence, path: str | os.PathLike) -> Path:
     from shapematters.io import atomic_path
 
     panels = sorted({(r.specimen, r.mode) for r in results})
+    # engines that agree draw on top of each other: a line style per backend keeps each visible,
+    # and a colour per backend keeps it the same in every panel
+    names = sorted({r.backend for r in results})
+    styles = {name: (f"C{k % 10}", ("-", "--", ":", "-.")[k % 4]) for k, name in enumerate(names)}
     fig, axes = plt.subplots(1, len(panels), figsize=(4.5 * len(panels), 3.6), squeeze=False)
     for ax, (specimen, mode) in zip(axes[0], panels, strict=True):
         for r in results:
             if (r.specimen, r.mode) == (specimen, mode):
-                ax.plot(r.history["strain"], r.history["force_kN"], label=r.backend, lw=1.2)
+                ax.plot(r.history["strain"], r.history["force_kN"], label=r.backend, lw=1.2,
+                        color=styles[r.backend][0], ls=styles[r.backend][1])
         ax.set_title(f"{specimen} ({mode})")
         ax.set_xlabel("axial strain (-)")
         ax.set_ylabel("force (kN)")
