@@ -205,13 +205,7 @@ def test_same_time_step_and_the_fallback_to_an_engines_own(monkeypatch, tmp_path
     from shapematters import backends
     from shapematters.backends import Specimen
 
-    class Recording(toy_backend.ToyBackend):
-        name = "recording"
-        seen: list = []
-
-        def _run_static(self, specimen, scene, material, seed):
-            Recording.seen.append(scene.dt_s)
-            return super()._run_static(specimen, scene, material, seed)
+    Recording = toy_backend.recording_backend("recording", "dt_s")
 
     class Picky(toy_backend.ToyBackend):
         name = "picky"
@@ -249,13 +243,7 @@ def test_other_engines_stop_at_a_multiple_of_the_reference_steps(monkeypatch):
     from shapematters.backends import Specimen
     from shapematters.backends.scenes import StaticScene
 
-    class Capped(toy_backend.ToyBackend):
-        name = "capped"
-        seen: list = []
-
-        def _run_static(self, specimen, scene, material, seed):
-            Capped.seen.append(scene.max_steps)
-            return super()._run_static(specimen, scene, material, seed)
+    Capped = toy_backend.recording_backend("capped", "max_steps")
 
     monkeypatch.setattr(toy_backend, "Capped", Capped, raising=False)
     monkeypatch.setitem(backends.REGISTRY, "toy", "toy_backend:ToyBackend")

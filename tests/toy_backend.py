@@ -44,3 +44,17 @@ class ToyBackend(BaseBackend):
 
     def _run_dynamic(self, specimen, scene, material, seed):
         return self._curve(specimen, "dynamic")
+
+
+def recording_backend(name: str, field: str) -> type:
+    """A toy backend ``name`` that appends ``scene.<field>`` of each static run to ``.seen``."""
+
+    class Recording(ToyBackend):
+        seen: list = []
+
+        def _run_static(self, specimen, scene, material, seed):
+            type(self).seen.append(getattr(scene, field))
+            return super()._run_static(specimen, scene, material, seed)
+
+    Recording.name = name
+    return Recording
