@@ -113,6 +113,12 @@ def run_key(specimen, mode: str, backend, scene_options: dict, options: dict) ->
     return hashlib.sha256(text.encode()).hexdigest()
 
 
+def check_max_steps_factor(factor: float | None) -> None:
+    """Refuse a step cap that would stop the other engines before the reference's end."""
+    if factor is not None and not factor >= 1:
+        raise InputError(f"--max-steps-factor must be 0 (no cap) or >= 1, got {factor}")
+
+
 def run(specimens: Iterable, backends: Sequence[str] = ("numba", "esys", "yade"),
         modes: Sequence[str] = ("static", "dynamic"), backend_options: dict | None = None,
         scene_options: dict | None = None, show_progress: bool | None = None,
@@ -145,6 +151,7 @@ def run(specimens: Iterable, backends: Sequence[str] = ("numba", "esys", "yade")
     from shapematters.errors import SetupError
     from shapematters.progress import progress
 
+    check_max_steps_factor(max_steps_factor)
     specimens = list(specimens)
     backends = list(backends)
     for mode in modes:

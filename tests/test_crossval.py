@@ -242,6 +242,7 @@ def test_other_engines_stop_at_a_multiple_of_the_reference_steps(monkeypatch):
     from shapematters import backends
     from shapematters.backends import Specimen
     from shapematters.backends.scenes import StaticScene
+    from shapematters.errors import InputError
 
     Capped = toy_backend.recording_backend("capped", "max_steps")
 
@@ -262,6 +263,9 @@ def test_other_engines_stop_at_a_multiple_of_the_reference_steps(monkeypatch):
     assert Capped.seen[-1] == StaticScene().max_steps
     table = crossval.difference_table(results)
     assert "stop_reason" in table.columns
+    with pytest.raises(InputError, match="must be 0 \\(no cap\\) or >= 1, got 0.5"):
+        crossval.run([pair], backends=("toy", "capped"), modes=("static",),
+                     show_progress=False, max_steps_factor=0.5)
 
 
 def test_collect_gathers_runs_of_separate_invocations(tmp_path, monkeypatch, capsys):

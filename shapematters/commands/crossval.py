@@ -96,9 +96,7 @@ def run(args) -> int:
     for mode in args.modes:
         if mode not in ("static", "dynamic"):
             raise InputError(f"unknown mode {mode!r} in --modes; use static and/or dynamic")
-    if args.max_steps_factor < 0 or 0 < args.max_steps_factor < 1:
-        raise InputError(f"--max-steps-factor must be 0 (no cap) or >= 1, got "
-                         f"{args.max_steps_factor}")
+    crossval.check_max_steps_factor(args.max_steps_factor or None)  # before any packing work
     if args.collect is not None:
         results = crossval.collect_runs(args.collect, args.specimens, args.modes, args.backends)
         return _report(crossval, results, args.out, args.backends[0])
