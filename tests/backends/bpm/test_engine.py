@@ -9,6 +9,8 @@ import pytest
 from shapematters import backends
 from shapematters.backends.bpm.simulation import PrestressWarning
 from shapematters.backends.checks import QUICK_DYNAMIC, QUICK_STATIC
+from shapematters.backends.reduction import failure_min_broken, reduce_history
+from shapematters.backends.scenes import StaticScene
 from shapematters.backends.specimen import Specimen
 from shapematters.errors import InputError
 
@@ -113,5 +115,14 @@ def test_end_to_end_static_and_dynamic_at_coarse_resolution(shape):
         assert np.isfinite(list(result.outputs().values())).all()
         assert result.peak_force_kN > 0 and result.stiffness_kN > 0
         assert len(result.events) > 0
-    assert static.provenance["stop_reason"] in ("force_drop", "max_strain")
+    # README: a static run ends at failure, by the one rule (a specimen that never fails is a
+    # defect of the scene, not a pass); F_f is the shared first crack of its own history
+    assert static.provenance["stop_reason"] == "force_drop"
+    history = static.history
+    min_broken = failure_min_broken(specimen.n_bonds, StaticScene().stop_min_broken_fraction)
+    outputs, index = reduce_history(history["strain"].to_numpy(), history["force_kN"].to_numpy(),
+                                    specimen.h0_mm, "static", history["bonds_broken"].to_numpy(),
+                                    min_broken)
+    assert static.peak_force_kN == outputs["peak_force_kN"]
+    assert history["bonds_broken"].iloc[-1] - history["bonds_broken"].iloc[index] >= min_broken
     assert static.quality["force_imbalance"] < 0.2
