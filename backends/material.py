@@ -14,6 +14,7 @@ import tomllib
 from importlib import resources
 from pathlib import Path
 
+from shapematters.data import DEFAULT_MATERIAL, PLACEHOLDER_MATERIAL  # noqa: F401 (re-exported)
 from shapematters.errors import InputError
 
 
@@ -99,10 +100,6 @@ class Steel:
     @property
     def bar_wave_speed_m_s(self) -> float:
         return (self.youngs_modulus_Pa / self.density_kg_m3) ** 0.5
-
-
-#: The material of the paper job and of every command's default.
-DEFAULT_MATERIAL = "siltstone_placeholder"
 
 
 def _installed_table() -> dict:

@@ -103,6 +103,16 @@ def box() -> tuple[np.ndarray, np.ndarray]:
     return (np.array([p[1] for p in PARAMETERS]), np.array([p[2] for p in PARAMETERS]))
 
 
+def fit_surrogate(design: pd.DataFrame, seed: int) -> Surrogate:
+    """The surrogate of a design table (``design.csv``): one GP per response over the
+    parameters, on the rows whose three responses are finite."""
+    ok = design[list(RESPONSES)].notna().all(axis=1)
+    lower, upper = box()
+    x = design.loc[ok, [p[0] for p in PARAMETERS]].to_numpy()
+    y = design.loc[ok, list(RESPONSES)].to_numpy()
+    return Surrogate(lower, upper, seed=seed).fit(x, y)
+
+
 def material_at(base, x, youngs_Pa: float, name: str | None = None, description: str = ""):
     """The material of dimensionless parameters ``x`` at bond Young's modulus ``youngs_Pa``.
 
@@ -248,11 +258,7 @@ class Calibration:
         return frame
 
     def fit(self, design: pd.DataFrame) -> tuple[Surrogate, dict]:
-        ok = design[list(RESPONSES)].notna().all(axis=1)
-        lower, upper = box()
-        x = design.loc[ok, [p[0] for p in PARAMETERS]].to_numpy()
-        y = design.loc[ok, list(RESPONSES)].to_numpy()
-        surrogate = Surrogate(lower, upper, seed=self.config.design_seed).fit(x, y)
+        surrogate = fit_surrogate(design, self.config.design_seed)
         found = invert(surrogate, target_responses(self.targets),
                        response_weights(self.targets), seed=self.config.design_seed)
         return surrogate, found

@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from shapematters.data import PLACEHOLDER_MATERIAL
 from shapematters.errors import InputError
 
 #: The cube of the paper job, where ``shapematters paper`` leaves it.
@@ -31,7 +32,7 @@ PAPER_CUBE = Path("data/campaigns/paper/cube.nc")
 #: The example cube shipped in the package (``shapematters.data``).
 EXAMPLE_CUBE = "example_cube.nc"
 #: Materials whose values are not calibrated to any rock (data/materials.toml).
-PLACEHOLDER_MATERIALS = ("siltstone_placeholder",)
+PLACEHOLDER_MATERIALS = (PLACEHOLDER_MATERIAL,)
 
 
 def example_cube_path() -> Path:

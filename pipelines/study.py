@@ -33,6 +33,7 @@ import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+from shapematters.data import DEFAULT_MATERIAL
 from shapematters.errors import InputError
 from shapematters.io import write_text_atomic
 from shapematters.pipelines.execution import RunTask, dask_client, execute
@@ -115,7 +116,7 @@ class StudyConfig:
     specimen_dir: str
     specimens: tuple[str, ...]
     sweeps: tuple[Sweep, ...]
-    material: str = "siltstone_placeholder"
+    material: str = DEFAULT_MATERIAL
     material_search: tuple[str, ...] = ()
 
     def points(self) -> list[StudyPoint]:

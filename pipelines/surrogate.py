@@ -115,19 +115,22 @@ class Surrogate:
             out.append(np.sqrt(level) * float(np.atleast_1d(gp._y_train_std)[0]))
         return np.asarray(out)
 
-    def loo_errors(self) -> np.ndarray:
-        """RMS leave-one-out residual of each response (its units)."""
+    def loo_predictions(self) -> np.ndarray:
+        """Each design point's leave-one-out prediction, shape (points, responses): the GP
+        refitted without the point, its kernel hyperparameters held at the full fit's."""
         u = self._unit(self.x_)
         n = len(u)
-        rms = []
+        out = np.empty_like(self.y_)
         for k, gp in enumerate(self.models_):
-            residuals = np.empty(n)
             for i in range(n):
                 keep = np.arange(n) != i
                 model = self._fit_one(u[keep], self.y_[keep, k], kernel=gp.kernel_)
-                residuals[i] = model.predict(u[i:i + 1])[0] - self.y_[i, k]
-            rms.append(float(np.sqrt(np.mean(residuals**2))))
-        return np.asarray(rms)
+                out[i, k] = model.predict(u[i:i + 1])[0]
+        return out
+
+    def loo_errors(self) -> np.ndarray:
+        """RMS leave-one-out residual of each response (its units)."""
+        return np.sqrt(np.mean((self.loo_predictions() - self.y_) ** 2, axis=0))
 
     def describe(self) -> list[str]:
         return [str(gp.kernel_) for gp in self.models_]

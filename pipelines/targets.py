@@ -24,6 +24,7 @@ import math
 import tomllib
 from pathlib import Path
 
+from shapematters.data import PLACEHOLDER_MATERIAL
 from shapematters.errors import InputError
 
 #: The three targets, in the units of the file.
@@ -95,7 +96,7 @@ def load_targets(path) -> Targets:
     if sorted(priority) != sorted(TARGET_KEYS):
         raise InputError(f"{where}: [targets] priority must list each of "
                          f"{', '.join(TARGET_KEYS)} once, got {list(priority)!r}")
-    base = targets.get("base_material", "siltstone_placeholder")
+    base = targets.get("base_material", PLACEHOLDER_MATERIAL)
     if not isinstance(base, str) or not base:
         raise InputError(f"{where}: [targets] base_material must be a material name or file")
     return Targets(name=name, source=targets["source"].strip(), values=values,

@@ -416,7 +416,7 @@ def damage_figure(mode: str, backend: str | None = None, specimens=DAMAGE_SPECIM
     from shapematters.report.pictures import damage_figure as render
 
     runs = damage_runs(mode, backend, specimens)
-    return render(runs) if runs else _no_figure("no run files and packings for this figure")
+    return render(runs) if runs else no_figure("no run files and packings for this figure")
 
 
 def damage_text(mode: str, backend: str | None = None, specimens=DAMAGE_SPECIMENS) -> str:
@@ -440,13 +440,13 @@ def gallery(backend: str | None = None):
     names = [str(s) for s in cube["specimen"].values]
     found = {n: s.mesh for n, s in packings(campaign_dir(), names).items() if s.mesh is not None}
     if not found:
-        return _no_figure("no packed specimens in the campaign directory")
+        return no_figure("no packed specimens in the campaign directory")
     sa_v = dict(zip(names, cube["descriptor_sa_v"].values, strict=True)) \
         if "descriptor_sa_v" in cube else {}
     return gallery_figure(found, sa_v)
 
 
-def _no_figure(text: str):
+def no_figure(text: str):
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(4, 1))

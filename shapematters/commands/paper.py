@@ -15,6 +15,8 @@ import argparse
 import json
 from pathlib import Path
 
+from shapematters.data import DEFAULT_MATERIAL
+
 #: The campaign directory of the paper job, under the data directory.
 PAPER_CAMPAIGN = Path("campaigns") / "paper"
 
@@ -41,7 +43,7 @@ def register(subparsers) -> argparse.ArgumentParser:
     parser.add_argument("--material", default=None,
                         help="rock material: a name (looked up in <data>/materials.toml, then in "
                         "the package's) or a TOML file (FILE.toml or FILE.toml:NAME); default "
-                        "the package's siltstone_placeholder")
+                        f"the package's {DEFAULT_MATERIAL}")
     parser.add_argument("--specimens", default=None,
                         help="comma-separated subset of the library to run (default: all 19)")
     parser.add_argument("--scheduler", choices=("local", "slurm", "serial"), default="local",

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from shapematters.data import DEFAULT_MATERIAL
+
 
 def _csv(text: str) -> tuple[str, ...]:
     return tuple(part.strip() for part in text.split(",") if part.strip())
@@ -34,7 +36,7 @@ def register(subparsers) -> argparse.ArgumentParser:
     parser.add_argument("--replicates", type=int, default=1,
                         help="packings per specimen (seeds seed, seed+1, ...); the analysis "
                         "takes specimen means, default %(default)s")
-    parser.add_argument("--material", default="siltstone_placeholder",
+    parser.add_argument("--material", default=DEFAULT_MATERIAL,
                         help="rock material: a name from the package's materials.toml or a TOML "
                         "file (FILE.toml or FILE.toml:NAME), default %(default)s")
     parser.add_argument("--scheduler", choices=("local", "slurm", "serial"), default="local",

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from shapematters.data import DEFAULT_MATERIAL
+
 
 def _csv(text: str) -> tuple[str, ...]:
     return tuple(part.strip() for part in text.split(",") if part.strip())
@@ -32,7 +34,7 @@ def register(subparsers) -> argparse.ArgumentParser:
                         help="specimens also run at 32 particles across (e.g. rock_019,rock_004)")
     parser.add_argument("--sweeps", type=_csv, default=None,
                         help="run only these sweeps (names as in study.csv), default all")
-    parser.add_argument("--material", default="siltstone_placeholder",
+    parser.add_argument("--material", default=DEFAULT_MATERIAL,
                         help="rock material: a name or a TOML file, default %(default)s")
     parser.add_argument("--scheduler", choices=("local", "slurm", "serial"), default="local")
     parser.add_argument("--workers", type=int, default=None,
