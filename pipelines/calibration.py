@@ -198,8 +198,12 @@ class Calibration:
     # ------------------------------------------------------------------ running
     def evaluate(self, materials: list, seeds: list[int], scheduler: str = "local",
                  n_workers: int | None = None, progress: bool | None = None,
-                 desc: str = "runs") -> pd.DataFrame:
-        """UCS, BTS and E of each (material, packing seed); NaN where a run failed."""
+                 desc: str = "runs", options: dict | None = None) -> pd.DataFrame:
+        """UCS, BTS and E of each (material, packing seed); NaN where a run failed.
+
+        ``options``: static scene options of every run (e.g. ``platen_friction=0`` to
+        compare with an engine that has frictionless platens only); part of the run key.
+        """
         from shapematters import backends, cube
         from shapematters.backends import Specimen
 
@@ -210,12 +214,14 @@ class Calibration:
             for test in LAB_TESTS:
                 packing = self.specimen_path(test, seed)
                 specimen = Specimen.load(packing)
-                key = cls(material=material, seed=seed).run_key(specimen, "static")
+                key = cls(material=material, seed=seed).run_key(specimen, "static",
+                                                                **(options or {}))
                 out = self.dir / "runs" / f"{test}-{key[:24]}.nc"
                 row[test] = out
                 if not out.exists() and not out.with_name(out.stem + ".failed.json").exists():
                     tasks.append(RunTask(specimen.name, "static", cls.name, self.spec,
-                                         str(packing), str(out), key, material, seed, {},
+                                         str(packing), str(out), key, material, seed,
+                                         dict(options or {}),
                                          cost=float(specimen.n_particles),
                                          record_failures=True))
             rows.append(row)
