@@ -211,7 +211,7 @@ def _stop_reason(sim) -> str:
     if sim.status == S.STATUS_DONE:
         if sim.flag[S.MODE] == 0:
             h = sim.hist[sim.n_rec - 1]
-            closed = h[1] - h[2]
+            closed = h[L.H_TOP_TRAVEL] - h[L.H_BOTTOM_TRAVEL]
             return "max_strain" if closed >= sim.par[S.STOP_DISPLACEMENT] else "force_drop"
         t = sim.step * sim.par[S.DT]
         return "duration" if t >= sim.par[S.DURATION] else "ball_rebound"

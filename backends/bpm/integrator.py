@@ -12,11 +12,11 @@ body frame to the world, so ``(0, w) q`` is the quaternion derivative; spheres
 have ``I = 2/5 m r^2`` and no gyroscopic term.  The damping coefficient
 gamma is the scene's ``local_damping`` (static runs) or 0 (impact runs).
 
-Each particle's force and moment is its load from the block-internal bonds
-and contacts (added directly by the force pass), plus the wall and ball force,
-plus its cross-block bond and contact entries (the particle's own contiguous
-CSR entries), always in the same order, so the result does not depend on the
-number of threads (see :func:`~shapematters.backends.bpm.loop.interaction_forces`).
+Each particle's force and moment is its load (the block-internal bonds and
+contacts, added directly by the force pass, then the walls and the ball), plus
+its cross-block bond and contact entries (the particle's own contiguous CSR
+entries), always in the same order, so the result does not depend on the
+number of threads (see :func:`~shapematters.backends.bpm.forces.interaction_forces`).
 
 Recorded steps also store the kinetic energy with the synchronised velocity
 ``(v_{n-1/2} + v_{n+1/2}) / 2``, the velocity-Verlet estimate at the time of
@@ -42,25 +42,25 @@ def _damped(force, velocity, gamma):
 
 @njit(cache=True, parallel=True, error_model="numpy")
 def gather_and_integrate(P, B, C, dt, gamma, record):
-    """Total force and moment on every particle (load + walls + cross entries), then one step.
+    """Total force and moment on every particle (load + cross entries), then one step.
 
     Returns the largest squared displacement since the last neighbour build.
     """
     # Unpack every array first: Numba loses writes made through tuple attributes in a prange.
     pos, vel, quat, angvel = P.pos, P.vel, P.quat, P.angvel
     inv_mass, inv_inertia, pos_ref = P.inv_mass, P.inv_inertia, P.pos_ref
-    extra, kinetic, load = P.extra_force, P.kinetic, P.load
+    kinetic, load = P.kinetic, P.load
     bptr, bentry = B.xptr, B.xentry
     cptr, centry = C.xptr, C.xentry
     n = pos.shape[0]
     worst = 0.0
     for i in prange(n):
-        fx = load[i, 0] + extra[i, 0]
-        fy = load[i, 1] + extra[i, 1]
-        fz = load[i, 2] + extra[i, 2]
-        mx = load[i, 3] + extra[i, 3]
-        my = load[i, 4] + extra[i, 4]
-        mz = load[i, 5] + extra[i, 5]
+        fx = load[i, 0]
+        fy = load[i, 1]
+        fz = load[i, 2]
+        mx = load[i, 3]
+        my = load[i, 4]
+        mz = load[i, 5]
         for k in range(bptr[i], bptr[i + 1]):
             fx += bentry[k, 0]
             fy += bentry[k, 1]

@@ -22,6 +22,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from shapematters.backends.bpm import state as S
+
 
 def morton_order(centres: np.ndarray, cell: float) -> np.ndarray:
     """Permutation sorting points along a Z-order (Morton) curve of cells of size ``cell``.
@@ -175,15 +177,14 @@ def csr(n, first, second):
 
 
 @njit(cache=True)
-def unbonded(pi, pj, bond_ptr, bond_edge, bond_i, bond_j):
+def unbonded(pi, pj, partner_ptr, partner):
     """Mask of the candidate pairs that are not joined by a bond (intact or broken)."""
     keep = np.ones(pi.shape[0], dtype=np.bool_)
     for p in range(pi.shape[0]):
         a = pi[p]
         b = pj[p]
-        for k in range(bond_ptr[a], bond_ptr[a + 1]):
-            e = bond_edge[k]
-            if (bond_i[e] == a and bond_j[e] == b) or (bond_i[e] == b and bond_j[e] == a):
+        for k in range(partner_ptr[a], partner_ptr[a + 1]):
+            if partner[k] == b:
                 keep[p] = False
                 break
     return keep
@@ -270,6 +271,71 @@ def split_by_block(first, second, block_start):
     return block_ptr, cross[:count].copy()
 
 
-def block_starts(n: int, nblk: int) -> np.ndarray:
-    """First particle of each of nblk equal contiguous blocks of n particles, and n."""
-    return (np.arange(nblk + 1, dtype=np.int64) * n) // nblk
+@njit(cache=True)
+def carry_wall_shear(old_wall, old_shear, new_wall):
+    """Wall shear forces of the new wall-candidate list, copied where the particle persists."""
+    shear = np.zeros((new_wall.shape[0], 2))
+    a = 0
+    for u in range(new_wall.shape[0]):
+        while a < old_wall.shape[0] and old_wall[a] < new_wall[u]:
+            a += 1
+        if a < old_wall.shape[0] and old_wall[a] == new_wall[u]:
+            shear[u, 0] = old_shear[a, 0]
+            shear[u, 1] = old_shear[a, 1]
+    return shear
+
+
+@njit(cache=True)
+def rebuild(P, B, C, body, par, flag):
+    """Verlet-list rebuild: unbonded candidate pairs (history carried over), body candidates."""
+    skin = par[S.SKIN]
+    n = P.pos.shape[0]
+    ai, aj = build_pairs(P.pos, P.radius, skin)
+    keep = unbonded(ai, aj, B.partner_ptr, B.partner)
+    pi = ai[keep].astype(np.int32)
+    pj = aj[keep].astype(np.int32)
+    shear, touching = carry_history(C.i, C.j, C.shear, C.touching, pi, pj)
+    npair = pi.shape[0]
+    block_ptr, cross = split_by_block(pi, pj, P.block_start)
+    xptr, _, xslot = csr(n, pi[cross], pj[cross])
+    empty = np.zeros(0, dtype=np.int64)
+    top = near_plane(P.pos, P.radius, body[S.TOP_Z], 1, skin) if flag[S.HAS_TOP] != 0 else empty
+    bottom = (near_plane(P.pos, P.radius, body[S.BOT_Z], -1, skin) if flag[S.HAS_BOT] != 0
+              else empty)
+    ball = (near_sphere(P.pos, P.radius, body[S.BALL_X], body[S.BALL_Y], body[S.BALL_Z],
+                        par[S.BALL_R], skin) if flag[S.HAS_BALL] != 0 else empty)
+    wall = np.unique(np.concatenate((top, bottom, ball)))
+    wall_shear = carry_wall_shear(C.wall, C.wall_shear, wall)
+    # entries start at zero and are refilled at the next step; a persisting pair keeps its
+    # contact state (touching, so that its force is cleared if it has separated, and its
+    # slip state, as an ESyS interaction keeps m_is_slipping across neighbour searches)
+    P.pos_ref[:, :] = P.pos
+    body[S.REF_TOP] = body[S.TOP_Z]
+    body[S.REF_BOT] = body[S.BOT_Z]
+    body[S.REF_BALL_X] = body[S.BALL_X]
+    body[S.REF_BALL_Y] = body[S.BALL_Y]
+    body[S.REF_BALL_Z] = body[S.BALL_Z]
+    return S.Contacts(pi, pj, shear, touching, np.zeros(npair), block_ptr,
+                      cross.astype(np.int32), xptr, xslot.astype(np.int32),
+                      np.zeros((2 * cross.shape[0], 6)), top, bottom, ball, wall,
+                      np.searchsorted(wall, top), np.searchsorted(wall, bottom),
+                      np.searchsorted(wall, ball), np.zeros((wall.shape[0], 6)), wall_shear)
+
+
+@njit(cache=True)
+def needs_rebuild(worst2, body, par, flag):
+    """Something moved more than skin / 2 since the last build: a particle, a wall or the ball."""
+    half = 0.5 * par[S.SKIN]
+    if worst2 > half * half:
+        return True
+    if flag[S.HAS_TOP] != 0 and abs(body[S.TOP_Z] - body[S.REF_TOP]) > half:
+        return True
+    if flag[S.HAS_BOT] != 0 and abs(body[S.BOT_Z] - body[S.REF_BOT]) > half:
+        return True
+    if flag[S.HAS_BALL] != 0:
+        dx = body[S.BALL_X] - body[S.REF_BALL_X]
+        dy = body[S.BALL_Y] - body[S.REF_BALL_Y]
+        dz = body[S.BALL_Z] - body[S.REF_BALL_Z]
+        if dx * dx + dy * dy + dz * dz > half * half:
+            return True
+    return False

@@ -57,8 +57,9 @@ from shapematters.backends.bpm.bondlaw import (
     hertz_modulus,
     wall_stiffness,
 )
+from shapematters.backends.bpm.breaks import bond_strains
 from shapematters.backends.bpm.contact import HERTZ, LINEAR, hertz_constant, hertz_impact
-from shapematters.backends.bpm.neighbours import block_starts, csr, morton_order, split_by_block
+from shapematters.backends.bpm.neighbours import morton_order, rebuild
 from shapematters.backends.bpm.timestep import critical_time_step
 from shapematters.backends.reduction import failure_min_broken
 from shapematters.backends.result import Result
@@ -197,16 +198,8 @@ class Simulation:
         n = len(radius)
         mass = material.density_kg_m3 * density_scaling * 4.0 / 3.0 * math.pi * radius**3
         inertia = 0.4 * mass * radius**2
-        quat = np.zeros((n, 4))
-        quat[:, 0] = 1.0
-        nblk = S.block_count(n)
-        block_start = block_starts(n, nblk)
-        self.P = S.Particles(pos=pos, vel=np.zeros((n, 3)), quat=quat, angvel=np.zeros((n, 3)),
-                             radius=radius, inv_mass=1.0 / mass, inv_inertia=1.0 / inertia,
-                             pos_ref=pos.copy(), extra_force=np.zeros((n, 6)),
-                             wall_shear=np.zeros((n, 3)),
-                             kinetic=np.zeros(n), load=np.zeros((n, 6)),
-                             block_start=block_start)
+        self.P = S.make_particles(pos, radius, 1.0 / mass, 1.0 / inertia)
+        nblk = len(self.P.block_start) - 1
         self.mass = mass
         # bonds: particle 1 is the specimen's first column (ESyS's interaction order);
         # sorted by their lower internal index for locality
@@ -219,17 +212,8 @@ class Simulation:
         length = np.linalg.norm(d0, axis=1)
         touching = radius[bi] + radius[bj]
         rest = touching.copy() if options.rest_length == "sum_of_radii" else length.copy()
-        m = len(bi)
-        ptr, edge, _ = csr(n, bi, bj)
-        block_ptr, cross = split_by_block(bi, bj, block_start)
-        xptr, _, xslot = csr(n, bi[cross], bj[cross])
-        self.B = S.Bonds(i=bi, j=bj, d0=d0, length0=length, inv_length0=1.0 / length,
-                         rest=rest, state=np.full(m, S.INTACT, np.int64),
-                         broken_at=np.zeros((m, 3)), broken_sigma=np.zeros(m),
-                         broken_tau=np.zeros(m), shear=np.zeros((m, 3)),
-                         touching=np.zeros(m, np.uint8), energy=np.zeros(m), ptr=ptr, edge=edge,
-                         block_ptr=block_ptr, cross=cross, xptr=xptr, xslot=xslot,
-                         xentry=np.zeros((2 * len(cross), 6)))
+        self.B = S.make_bonds(self.P, bi, bj)
+        self.initial_bonds = (bi, bj, d0, rest)  # key order, for the set-up's time step
         self.prestrain = (length - rest) / rest
         self.break_strain = bond_break_strain(material)
         self.body = np.zeros(S.N_BODY)
@@ -265,7 +249,8 @@ class Simulation:
 
     # ------------------------------------------------------------------ set-up
     def _stiffness(self):
-        return brittle_beam_constants(np.linalg.norm(self.B.d0, axis=1), self.material)
+        return brittle_beam_constants(np.linalg.norm(self.initial_bonds[2], axis=1),
+                                      self.material)
 
     def setup_static(self, scene):
         sp = self.specimen
@@ -337,33 +322,35 @@ class Simulation:
 
     def _finish_setup(self, scene):
         with deferred_signals():  # a compiled call returning a namedtuple (shapematters.interrupts)
-            self.C = L.rebuild(self.P, self.B, self.C, self.body, self.par, self.flag)
+            self.C = rebuild(self.P, self.B, self.C, self.body, self.par, self.flag)
         self.dt_crit, self.dt_info = self.critical_time_step()
         self.par[S.DT] = choose_time_step(scene, self.dt_crit, self.dt_info, self.specimen.name,
                                           enforce=self.options.check_time_step)
         self.snapshot_spec = parse_snapshot_labels(scene.snapshot_labels)
         pre, post, peak, _ = self.snapshot_spec
-        m = len(self.B.i)
+        m = self.specimen.n_bonds
         if pre:
             keep = 0.9 * min(pre)
             self.par[S.SNAP_KEEP] = keep
             slots = int(math.ceil(math.log(1.0 / keep) / math.log1p(SNAPSHOT_STEP))) + 8
         else:
             slots = 0
-        self.snap_strain = np.zeros((slots, m), dtype=np.float32)
-        self.snap_meta = np.zeros((slots, 2))
-        self.peak_strain = np.full(m if peak else 0, np.nan, dtype=np.float32)
-        self.post_frac = np.asarray(post, dtype=float)
-        self.post_strain = np.full((len(post), m), np.nan, dtype=np.float32)
-        self.post_meta = np.zeros((len(post), 3))
+        self.snaps = S.Snapshots(
+            pre_strain=np.zeros((slots, m), dtype=np.float32), pre_meta=np.zeros((slots, 2)),
+            peak_strain=np.full(m if peak else 0, np.nan, dtype=np.float32),
+            post_frac=np.asarray(post, dtype=float),
+            post_strain=np.full((len(post), m), np.nan, dtype=np.float32),
+            post_meta=np.zeros((len(post), 3)))
         self.max_steps = int(scene.max_steps)
         self.hist = np.zeros((min(self.max_steps // scene.record_every + 2, 4096), L.N_HIST))
         self._check_prestress()
 
     def critical_time_step(self):
         """Stability limit of the current state (see :mod:`~shapematters.backends.bpm.timestep`)."""
-        P, B, C = self.P, self.B, self.C
-        intact = B.state == S.INTACT
+        P, C = self.P, self.C
+        bi, bj, d0, rest = self.initial_bonds
+        intact = np.ones(len(bi), dtype=bool)
+        intact[self.B.brk_key[: S.n_broken(self.B)]] = False
         pi, pj = C.i, C.j
         kn, ks = contact_stiffness(self.material, P.radius[pi], P.radius[pj])
         wall_p, wall_k = [], []
@@ -390,8 +377,8 @@ class Simulation:
         wall_p = np.concatenate(wall_p) if wall_p else None
         wall_k = np.concatenate(wall_k) if wall_k else None
         stiff = self._stiffness()
-        dt, info = critical_time_step(P.pos, P.quat, P.radius, self.mass, B.i[intact],
-                                      B.j[intact], B.d0[intact], B.rest[intact],
+        dt, info = critical_time_step(P.pos, P.quat, P.radius, self.mass, bi[intact],
+                                      bj[intact], d0[intact], rest[intact],
                                       stiff.subset(intact),
                                       contact_pairs=(pi, pj), contact_k=(kn, ks),
                                       wall_particles=wall_p, wall_k=wall_k)
@@ -426,10 +413,9 @@ class Simulation:
         while self.step < limit:
             end = min(self.step + self.options.chunk_steps, limit)
             with deferred_signals():  # Ctrl-C raises after the chunk returns, never inside
-                self.C, self.step, self.n_rec, status = L.run_chunk(
+                self.B, self.C, self.step, self.n_rec, status = L.run_chunk(
                     self.P, self.B, self.C, self.body, self.par, self.flag, self.track,
-                    self.hist, self.n_rec, self.step, end, self.snap_strain, self.snap_meta,
-                    self.peak_strain, self.post_frac, self.post_strain, self.post_meta)
+                    self.hist, self.n_rec, self.step, end, self.snaps)
             if status == S.STATUS_BUFFER:
                 self.hist = np.concatenate([self.hist, np.zeros_like(self.hist)])
                 continue
@@ -457,24 +443,25 @@ class Simulation:
     def history_frame(self) -> pd.DataFrame:
         h = self.hist[: self.n_rec]
         h0_mm = self.specimen.h0_mm
-        displacement_mm = (h[:, 1] - h[:, 2]) / MM
-        top, bottom = h[:, 3] / KN, h[:, 4] / KN
+        displacement_mm = (h[:, L.H_TOP_TRAVEL] - h[:, L.H_BOTTOM_TRAVEL]) / MM
+        top, bottom = h[:, L.H_FORCE_TOP] / KN, h[:, L.H_FORCE_BOTTOM] / KN
         measured = 0.5 * (top + bottom) if self.flag[S.MODE] == 0 else bottom
         return pd.DataFrame({
-            "time_s": h[:, 0], "displacement_mm": displacement_mm,
+            "time_s": h[:, L.H_TIME], "displacement_mm": displacement_mm,
             "strain": displacement_mm / h0_mm, "force_kN": measured, "force_top_kN": top,
-            "force_bottom_kN": bottom, "kinetic_energy_J": h[:, 5], "stored_energy_J": h[:, 6],
-            "bonds_broken": h[:, 7].astype(np.int64)})
+            "force_bottom_kN": bottom, "kinetic_energy_J": h[:, L.H_KINETIC],
+            "stored_energy_J": h[:, L.H_STORED],
+            "bonds_broken": h[:, L.H_BROKEN].astype(np.int64)})
 
     def events_frame(self) -> pd.DataFrame:
         B = self.B
-        broken = np.nonzero(B.state != S.INTACT)[0]
-        original = self.bond_order[broken]
+        k = S.n_broken(B)
+        at = B.brk_at[:k]
         frame = pd.DataFrame({
-            "time_s": B.state[broken] * self.par[S.DT],
-            "x_mm": B.broken_at[broken, 0] / MM, "y_mm": B.broken_at[broken, 1] / MM,
-            "z_mm": B.broken_at[broken, 2] / MM, "bond": original.astype(np.int64),
-            "mode": np.where(B.broken_sigma[broken] >= B.broken_tau[broken], "tensile",
+            "time_s": B.brk_step[:k] * self.par[S.DT],
+            "x_mm": at[:, 0] / MM, "y_mm": at[:, 1] / MM, "z_mm": at[:, 2] / MM,
+            "bond": self.bond_order[B.brk_key[:k]].astype(np.int64),
+            "mode": np.where(B.brk_sigma[:k] >= B.brk_tau[:k], "tensile",
                              "shear").astype(object)})
         return frame.sort_values(["time_s", "bond"], kind="stable").reset_index(drop=True)
 
@@ -489,26 +476,28 @@ class Simulation:
             label = f"pre{round(100 * frac)}"
             chosen = None
             for s in range(ns):
-                if self.snap_meta[s, 1] <= peak_step and \
-                        self.snap_meta[s, 0] >= frac * peak_force_N:
+                if self.snaps.pre_meta[s, 1] <= peak_step and \
+                        self.snaps.pre_meta[s, 0] >= frac * peak_force_N:
                     chosen = s
                     break
             if chosen is None and ns:
                 chosen = ns - 1
             if chosen is None:
                 continue
-            out[label] = self._to_specimen_bonds(self.snap_strain[chosen])
-            meta[label] = (self.snap_meta[chosen, 1] * dt, self.snap_meta[chosen, 0] / peak_force_N)
-        if want_peak and len(self.peak_strain):
-            out["peak"] = self._to_specimen_bonds(self.peak_strain)
+            out[label] = self._to_specimen_bonds(self.snaps.pre_strain[chosen])
+            meta[label] = (self.snaps.pre_meta[chosen, 1] * dt,
+                           self.snaps.pre_meta[chosen, 0] / peak_force_N)
+        if want_peak and len(self.snaps.peak_strain):
+            out["peak"] = self._to_specimen_bonds(self.snaps.peak_strain)
             meta["peak"] = (peak_step * dt, 1.0)
-        end = np.empty(len(self.B.i), dtype=np.float32)
-        L.bond_strains(self.P, self.B, self.step, end)
+        end = np.empty(self.specimen.n_bonds, dtype=np.float32)
+        bond_strains(self.P, self.B, self.flag, end)
         for q, frac in enumerate(post):
             label = f"post{round(100 * frac)}"
-            if self.post_meta[q, 2]:
-                out[label] = self._to_specimen_bonds(self.post_strain[q])
-                meta[label] = (self.post_meta[q, 1] * dt, self.post_meta[q, 0] / peak_force_N)
+            post_meta = self.snaps.post_meta
+            if post_meta[q, 2]:
+                out[label] = self._to_specimen_bonds(self.snaps.post_strain[q])
+                meta[label] = (post_meta[q, 1] * dt, post_meta[q, 0] / peak_force_N)
             else:  # the force never fell that far: the last state is the closest
                 out[label] = self._to_specimen_bonds(end)
                 meta[label] = (self.step * dt, float("nan"))

@@ -66,9 +66,9 @@ def _impact(law, speed=2.0, radius_mm=1.0, steps_per_contact=4000):
     sim.hist = np.zeros((n + 2, L.N_HIST))
     sim.run(max_steps=n, stop_rules=False)
     h = sim.hist[: sim.n_rec]
-    force = h[:, 4]
+    force = h[:, L.H_FORCE_BOTTOM]
     contact_time = (force > 0).sum() * dt
-    energy = h[:, 5] + h[:, 6]
+    energy = h[:, L.H_KINETIC] + h[:, L.H_STORED]
     return expected, {"F_max": force.max(), "t_c": contact_time}, energy, sim
 
 
@@ -93,10 +93,10 @@ def test_bonded_pair_oscillation_conserves_energy():
     sim.hist = np.zeros((8002, L.N_HIST))
     sim.run(max_steps=8000, stop_rules=False)
     h = sim.hist[: sim.n_rec]
-    energy = h[:, 5] + h[:, 6]
-    assert h[:, 7].max() == 0  # the bond held
+    energy = h[:, L.H_KINETIC] + h[:, L.H_STORED]
+    assert h[:, L.H_BROKEN].max() == 0  # the bond held
     assert np.abs(energy - energy[0]).max() / energy[0] < 1e-4
-    assert h[:, 5].max() > 0.5 * energy[0]  # it did oscillate (energy went kinetic)
+    assert h[:, L.H_KINETIC].max() > 0.5 * energy[0]  # it did oscillate (energy went kinetic)
 
 
 def test_bonded_bar_wave_speed_matches_bond_stiffness():

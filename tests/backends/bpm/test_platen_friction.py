@@ -1,32 +1,32 @@
 """Frictional platens: Coulomb friction at particle-wall contacts (static scenes)."""
 
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 from numba import njit
 
 from shapematters import backends
-from shapematters.backends.bpm import state as S
-from shapematters.backends.bpm.loop import _wall_friction
+from shapematters.backends.bpm.bodies import wall_friction
 from shapematters.backends.scenes import StaticScene
 from shapematters.errors import InputError
 
 
 @njit(cache=True)
-def _call(P, i, r, side, fn, mu, ks_per_r, dt):
-    return _wall_friction(P, i, r, side, fn, mu, ks_per_r, dt)
+def _friction(vel, angvel, shear, force, r, side, fn, mu, ks_per_r, dt):
+    return wall_friction(vel, angvel, 0, shear, force, 0, r, side, fn, mu, ks_per_r, dt)
+
+
+def _call(P, r, side, fn, mu, ks_per_r, dt):
+    """Friction on particle 0, whose wall row is row 0 of P.wall_shear and P.force."""
+    return _friction(P.vel, P.angvel, P.wall_shear, P.force, r, side, fn, mu, ks_per_r, dt)
 
 
 def particles(vel, angvel):
-    n = 1
-    zeros = np.zeros((n, 3))
-    return S.Particles(pos=zeros.copy(), vel=np.array([vel], float),
-                       quat=np.array([[1.0, 0, 0, 0]]),
-                       angvel=np.array([angvel], float), radius=np.ones(n), inv_mass=np.ones(n),
-                       inv_inertia=np.ones(n), pos_ref=zeros.copy(), extra_force=np.zeros((n, 6)),
-                       wall_shear=zeros.copy(), kinetic=np.zeros(n), load=np.zeros((n, 6)),
-                       block_start=np.array([0, 1], dtype=np.int64))
+    """One particle's velocities and its wall row (stored shear force, force and moment)."""
+    return SimpleNamespace(vel=np.array([vel], float), angvel=np.array([angvel], float),
+                           wall_shear=np.zeros((1, 2)), force=np.zeros((1, 6)))
 
 
 def test_elastic_stick_then_coulomb_slip_with_the_contact_moment():
@@ -35,18 +35,18 @@ def test_elastic_stick_then_coulomb_slip_with_the_contact_moment():
     # the contact point of a particle under the top wall (side +1) moves at v + w x (0, 0, r)
     P = particles([0.2, 0.0, 0.0], [0.0, 50.0, 0.0])
     v_contact = 0.2 + r * 50.0
-    energy = _call(P, 0, r, 1.0, fn, mu, ks_per_r, dt)
+    energy = _call(P, r, 1.0, fn, mu, ks_per_r, dt)
     ft = -ks * v_contact * dt  # one elastic increment, far below the cap
-    assert P.extra_force[0, 0] == pytest.approx(ft, rel=1e-12)
-    assert P.extra_force[0, 1] == 0.0
+    assert P.force[0, 0] == pytest.approx(ft, rel=1e-12)
+    assert P.force[0, 1] == 0.0
     # moment (0, 0, r) x (ft, 0, 0) = (0, r ft, 0)
-    assert P.extra_force[0, 4] == pytest.approx(r * ft, rel=1e-12)
-    assert P.extra_force[0, 3] == 0.0
+    assert P.force[0, 4] == pytest.approx(r * ft, rel=1e-12)
+    assert P.force[0, 3] == 0.0
     assert energy == pytest.approx(0.5 * ft * ft / ks, rel=1e-12)
     # keep sliding: the stored force grows linearly until it reaches mu F_n, then stays there
     for _ in range(10_000):
-        P.extra_force[:] = 0.0
-        _call(P, 0, r, 1.0, fn, mu, ks_per_r, dt)
+        P.force[:] = 0.0
+        _call(P, r, 1.0, fn, mu, ks_per_r, dt)
     assert math.hypot(P.wall_shear[0, 0], P.wall_shear[0, 1]) == pytest.approx(mu * fn, rel=1e-12)
     assert P.wall_shear[0, 0] < 0.0  # opposes the sliding
 
@@ -54,11 +54,11 @@ def test_elastic_stick_then_coulomb_slip_with_the_contact_moment():
 def test_bottom_wall_moment_has_the_opposite_lever():
     r = 1e-3
     P = particles([0.0, 0.1, 0.0], [0.0, 0.0, 0.0])
-    _call(P, 0, r, -1.0, 5.0, 0.5, 1e9, 1e-8)
-    fy = P.extra_force[0, 1]
+    _call(P, r, -1.0, 5.0, 0.5, 1e9, 1e-8)
+    fy = P.force[0, 1]
     assert fy < 0.0
     # moment (0, 0, -r) x (0, fy, 0) = (r fy, 0, 0)
-    assert P.extra_force[0, 3] == pytest.approx(r * fy, rel=1e-12)
+    assert P.force[0, 3] == pytest.approx(r * fy, rel=1e-12)
 
 
 def test_platen_friction_is_validated_and_recorded():

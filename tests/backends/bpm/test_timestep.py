@@ -59,13 +59,14 @@ def _free(specimen: Specimen, dt_s: float | None = None) -> Simulation:
 
 def tangent_stiffness(sim: Simulation) -> tuple[np.ndarray, np.ndarray]:
     """(K, generalised masses) of the packing's bonds: 6 dofs per particle (u, phi)."""
-    P, B = sim.P, sim.B
+    P = sim.P
+    bi, bj, d0, rest = sim.initial_bonds  # every bond by key (nothing broken here)
     constants = sim._stiffness()
     n = len(P.radius)
     stiffness = np.zeros((6 * n, 6 * n))
-    for b in range(len(B.i)):
-        i, j = int(B.i[b]), int(B.j[b])
-        jac = bond_jacobian(P.pos, P.quat, i, j, B.d0[b], P.radius[i], P.radius[j], B.rest[b],
+    for b in range(len(bi)):
+        i, j = int(bi[b]), int(bj[b])
+        jac = bond_jacobian(P.pos, P.quat, i, j, d0[b], P.radius[i], P.radius[j], rest[b],
                             constants.kr[b], constants.ks[b], constants.kb[b], constants.kt[b])
         dofs = np.r_[6 * i:6 * i + 6, 6 * j:6 * j + 6]
         stiffness[np.ix_(dofs, dofs)] += jac
