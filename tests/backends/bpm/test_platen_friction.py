@@ -8,6 +8,7 @@ import pytest
 from numba import njit
 
 from shapematters import backends
+from shapematters.backends.bpm import state as S
 from shapematters.backends.bpm.bodies import wall_friction
 from shapematters.backends.scenes import StaticScene
 from shapematters.errors import InputError
