@@ -35,7 +35,7 @@ import os
 from collections.abc import Callable
 from pathlib import Path
 
-from shapematters.data import DEFAULT_MATERIAL
+from shapematters.data import DEFAULT_MATERIAL, DEFAULT_REPLICATES
 from shapematters.errors import InputError
 from shapematters.io import write_text_atomic
 from shapematters.pipelines.execution import SCHEDULERS, RunTask, execute, slurm_cluster
@@ -61,7 +61,7 @@ class CampaignConfig:
     particles_across: float = 12.0
     seed: int = 0
     #: Packings per specimen (replicates): replicate k is packed with seed ``seed + k``.
-    replicates: int = 1
+    replicates: int = DEFAULT_REPLICATES
     material: str = DEFAULT_MATERIAL
     material_search: tuple[str, ...] = ()
     static_options: tuple[tuple[str, object], ...] = ()

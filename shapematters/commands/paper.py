@@ -15,7 +15,8 @@ import argparse
 import json
 from pathlib import Path
 
-from shapematters.data import DEFAULT_MATERIAL
+from shapematters.data import DEFAULT_MATERIAL, DEFAULT_REPLICATES, QUICK_REPLICATES
+from shapematters.errors import InputError
 
 #: The campaign directory of the paper job, under the data directory.
 PAPER_CAMPAIGN = Path("campaigns") / "paper"
@@ -36,7 +37,12 @@ def register(subparsers) -> argparse.ArgumentParser:
                         "(default: the campaign default, 12)")
     parser.add_argument("--replicates", type=int, default=None,
                         help="packings per specimen (packing seeds 0, 1, ...); the analysis "
-                        "takes specimen means (default: the campaign default, 1)")
+                        "takes specimen means (default: the speed-accuracy study's rule at "
+                        f"the default resolution, {DEFAULT_REPLICATES})")
+    parser.add_argument("--quick", action="store_true",
+                        help=f"a quick look: {QUICK_REPLICATES} packing per specimen, about "
+                        f"1/{DEFAULT_REPLICATES} of the cost; each specimen's F_f then carries "
+                        "the whole packing-seed spread (README, 'Speed against accuracy')")
     parser.add_argument("--backend", default="numba",
                         help="DEM engine of the campaign: numba (default), esys or yade "
                         "(the same packings; see `shapematters crossval`)")
@@ -72,6 +78,8 @@ def run(args) -> int:
     from shapematters.descriptors.table import write_descriptor_table
     from shapematters.pipelines.campaign import Campaign, CampaignConfig
 
+    if args.quick and args.replicates is not None:
+        raise InputError("--quick sets the replicates; give --quick or --replicates, not both")
     data = Path(args.data)
     specimen_dir = data / "specimens"
     from shapematters.descriptors.library import list_specimens
@@ -90,8 +98,8 @@ def run(args) -> int:
         options["material"] = args.material
     if args.particles_across is not None:
         options["particles_across"] = args.particles_across
-    if args.replicates is not None:
-        options["replicates"] = args.replicates
+    if args.replicates is not None or args.quick:
+        options["replicates"] = QUICK_REPLICATES if args.quick else args.replicates
     if args.specimens:
         options["specimens"] = tuple(s.strip() for s in args.specimens.split(",") if s.strip())
     campaign_dir = data / PAPER_CAMPAIGN if args.backend == "numba" else \

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from shapematters.data import DEFAULT_MATERIAL
+from shapematters.data import DEFAULT_MATERIAL, DEFAULT_REPLICATES
 
 
 def _csv(text: str) -> tuple[str, ...]:
@@ -33,7 +33,7 @@ def register(subparsers) -> argparse.ArgumentParser:
     parser.add_argument("--particles-across", type=float, default=12.0,
                         help="resolution: mean particle diameters across h0 (default %(default)s)")
     parser.add_argument("--seed", type=int, default=0, help="packing and engine seed")
-    parser.add_argument("--replicates", type=int, default=1,
+    parser.add_argument("--replicates", type=int, default=DEFAULT_REPLICATES,
                         help="packings per specimen (seeds seed, seed+1, ...); the analysis "
                         "takes specimen means, default %(default)s")
     parser.add_argument("--material", default=DEFAULT_MATERIAL,

@@ -85,3 +85,15 @@ def test_no_density_scaling_and_the_platen_speed_are_the_study_rules(study_defau
     # NaN: no scaling passed the rule, so the scene does not scale
     assert StaticScene().density_scaling == (1.0 if math.isnan(chosen) else chosen)
     assert StaticScene().platen_speed_m_s == study_defaults["platen_speed"]["platen_speed_m_s"]
+
+
+def test_the_default_replicates_are_the_study_rule_at_the_default_resolution(study_defaults):
+    from shapematters.data import DEFAULT_REPLICATES
+    from shapematters.pipelines.campaign import CampaignConfig
+
+    across = CampaignConfig.__dataclass_fields__["particles_across"].default
+    rule = study_defaults["replicates"]["by_mode_and_resolution"]
+    # both modes share the replicate dimension: the larger answer of the two
+    needed = max(rule[f"{mode}@{across:g}"]["replicates"] for mode in ("static", "dynamic"))
+    assert DEFAULT_REPLICATES == needed
+    assert CampaignConfig(specimen_dir="x").replicates == DEFAULT_REPLICATES

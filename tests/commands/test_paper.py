@@ -32,7 +32,8 @@ def small_library(monkeypatch):
 
 def run_paper(tmp_path, *extra):
     return main(["paper", "--data", str(tmp_path / "data"), "--backend", "toy",
-                 "--particles-across", "4", "--scheduler", "serial", "--skip-report", *extra])
+                 "--particles-across", "4", "--scheduler", "serial", "--skip-report",
+                 *(() if "--replicates" in extra else ("--quick",)), *extra])
 
 
 def test_paper_runs_every_stage_and_resumes(tmp_path, small_library, capsys):
@@ -72,3 +73,27 @@ def test_report_command_needs_a_cube(tmp_path, capsys):
     assert main(["report", "--cube", str(tmp_path / "none.nc")]) == 1
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "shapematters paper" in err
+
+
+def test_quick_and_replicates_together_are_one_line_and_write_nothing(tmp_path, capsys):
+    status = main(["paper", "--data", str(tmp_path / "data"), "--backend", "toy", "--quick",
+                   "--replicates", "2", "--skip-report"])
+    err = capsys.readouterr().err.strip()
+    assert status == 1 and len(err.splitlines()) == 1
+    assert "--quick or --replicates, not both" in err
+    assert not (tmp_path / "data" / "campaigns").exists()
+
+
+def test_paper_defaults_to_the_studys_replicates_and_quick_to_one():
+    from shapematters.cli import build_parser
+
+    parser = build_parser()
+    full = parser.parse_args(["paper"])
+    quick = parser.parse_args(["paper", "--quick"])
+    assert full.replicates is None and not full.quick  # None: the campaign's default
+    assert quick.quick
+    from shapematters.data import DEFAULT_REPLICATES
+    from shapematters.pipelines.campaign import CampaignConfig
+
+    assert CampaignConfig(specimen_dir="x").replicates == DEFAULT_REPLICATES > 1
+    assert parser.parse_args(["run", "--out", "x"]).replicates == DEFAULT_REPLICATES

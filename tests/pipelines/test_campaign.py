@@ -35,6 +35,7 @@ def library(tmp_path, monkeypatch):
 
 def config(specimen_dir, **kw):
     kw.setdefault("backends", ("toy",))
+    kw.setdefault("replicates", 1)
     return CampaignConfig(specimen_dir=str(specimen_dir), **kw)
 
 
