@@ -6,8 +6,9 @@ imported (``--help`` must not load the engines).
 
 #: The rock of stated, uncalibrated values: the base every calibration starts from.
 PLACEHOLDER_MATERIAL = "siltstone_placeholder"
-#: The material of the paper job and of every command's default.
-DEFAULT_MATERIAL = PLACEHOLDER_MATERIAL
+#: The material of the paper job and of every command's default: the siltstone calibrated by
+#: `shapematters calibrate` (`calibration/siltstone/`).
+DEFAULT_MATERIAL = "siltstone"
 #: Packings per specimen by default: the speed-accuracy study's replicate rule at the
 #: default resolution, read from the committed study table ``study/study_table.csv`` (the
 #: fewest packing seeds whose standard error of a specimen's F_f is below a third of the

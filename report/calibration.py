@@ -22,17 +22,19 @@ import pandas as pd
 
 from shapematters.report import artifacts as A
 
-#: Where ``shapematters calibrate`` writes by default, relative to the rendering folder.
+#: Where ``shapematters calibrate`` writes by default (one folder per material), relative to
+#: the directory the report runs in.
 CALIBRATIONS = Path("data") / "calibration"
 _chosen: dict[str, Path] = {}
 
 
-def use(directory: str | os.PathLike | None) -> None:
-    """Read the calibration in ``directory`` (the report's ``calibration`` parameter); None:
-    ``data/calibration/<the cube's material>``."""
+def use(path: str | os.PathLike | None) -> None:
+    """Read calibrations from ``path`` (the report's ``calibration`` parameter): a folder of
+    calibration directories (``<path>/<material>/``) or one calibration directory; None:
+    :data:`CALIBRATIONS`."""
     _chosen.clear()
-    if directory is not None:
-        _chosen["path"] = Path(directory)
+    if path is not None:
+        _chosen["path"] = Path(path)
 
 
 def cube_material() -> tuple[str, dict]:
@@ -44,7 +46,10 @@ def cube_material() -> tuple[str, dict]:
 
 
 def calibration_dir() -> Path:
-    return _chosen.get("path") or CALIBRATIONS / cube_material()[0]
+    """The calibration directory of the cube's material (it may not exist)."""
+    name = cube_material()[0]
+    path = _chosen.get("path") or CALIBRATIONS
+    return path if (path / f"{name}.toml").is_file() else path / name
 
 
 @functools.lru_cache(maxsize=4)
