@@ -185,3 +185,33 @@ def test_campaign_resolution_agreement_is_the_crossval_record(readme):
                           f"{pct(rel['rock_011', 'esys'], 1)}")
     yade = [v for (s, b), v in rel.items() if b == "yade"]
     assert_quoted(readme, f"YADE {pct(min(yade), 0).replace(' %', '')} to {pct(max(yade), 0)}")
+
+
+def test_the_calibration_figures_are_the_calibration_record(readme):
+    """README's calibration sentence: design size, cost, the validation values with their
+    seed SD and error, the surrogate's BTS noise and the calibrated parameters."""
+    import math
+    import tomllib
+
+    folder = ROOT / "data" / "calibration" / "siltstone"
+    table = tomllib.loads((folder / "siltstone.toml").read_text())["siltstone"]
+    record = table["calibration"]
+    a = record["achieved"]
+    noise = record["surrogate_noise_std"]["log_bts_over_E"]
+    assert_quoted(readme, f"ran {record['design_points']} design points",
+                  f"in {record['cpu_time_s'] / 3600:.1f} CPU h",
+                  f"E {a['youngs_modulus_GPa']['mean']:.1f} ± "
+                  f"{a['youngs_modulus_GPa']['std']:.1f} GPa "
+                  f"({pct(a['youngs_modulus_GPa']['relative_error'], 1)})",
+                  f"UCS {a['ucs_MPa']['mean']:.0f} ± {a['ucs_MPa']['std']:.0f} MPa "
+                  f"({pct(a['ucs_MPa']['relative_error'], 1)})",
+                  f"BTS {a['bts_MPa']['mean']:.1f} ± {a['bts_MPa']['std']:.1f} MPa "
+                  f"({pct(a['bts_MPa']['relative_error'], 0)})",
+                  f"ln(BTS/E) is {noise:.2f}",
+                  # a 3-seed mean's relative standard error, to first order in the log noise
+                  f"uncertain by about {100 * noise / math.sqrt(a['bts_MPa']['runs']):.0f} %",
+                  f"tan phi {table['bond_tan_friction_angle']:g}",
+                  f"bond Poisson ratio {table['bond_poisson_ratio']:g}",
+                  f"bond E {table['bond_youngs_modulus_Pa'] / 1e9:.1f} GPa",
+                  f"cohesion {table['bond_cohesion_Pa'] / 1e6:.0f} MPa")
+    assert not record["targets_met"]  # README says BTS is not met
