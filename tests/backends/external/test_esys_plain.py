@@ -12,10 +12,11 @@ import pytest
 from needs import esys_installed
 
 from shapematters.backends import esys_plain, load_material
+from shapematters.backends.material import PLACEHOLDER_MATERIAL
 from shapematters.backends.scenes import StaticScene
 from shapematters.errors import InputError
 
-MAT = load_material()
+MAT = load_material(PLACEHOLDER_MATERIAL)  # the numbers below are its values
 
 
 def _script(**changes):

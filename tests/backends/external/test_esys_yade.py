@@ -20,12 +20,14 @@ import pytest
 
 from shapematters.backends import Specimen, load_material
 from shapematters.backends.bpm.bondlaw import brittle_beam_constants, wall_stiffness
+from shapematters.backends.material import PLACEHOLDER_MATERIAL
 from shapematters.backends.result import HISTORY_COLUMNS
 from shapematters.backends.scenes import StaticScene
 
 pytestmark = pytest.mark.engines
 
-MAT = load_material()
+#: The placeholder siltstone: README's engine-agreement figures were measured on it.
+MAT = load_material(PLACEHOLDER_MATERIAL)
 
 
 def _backend_class(name):
@@ -97,10 +99,10 @@ def pair_results():
     pair = pair_specimen()
     options = dict(platen_speed_m_s=0.1, max_strain=0.004, record_every=20,
                    ramp_time_fraction=0.02, platen_friction=0.0)
-    numba = backends.get("numba", threads=1).run_static(pair, **options)
+    numba = backends.get("numba", threads=1, material=MAT).run_static(pair, **options)
     out = {"numba": numba, "specimen": pair}
     for name in _installed(ENGINES):
-        out[name] = backends.get(name, timeout_s=300).run_static(
+        out[name] = backends.get(name, timeout_s=300, material=MAT).run_static(
             pair, dt_s=numba.provenance["dt_s"], **options)
     return out
 
