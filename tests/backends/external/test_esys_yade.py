@@ -78,9 +78,9 @@ def static_results(fcc):
 
     names = _installed(["numba", *ENGINES])
     results = engine_comparison.run([fcc], backends=names, modes=("static",),
-                           backend_options={"numba": {"threads": 1},
-                                            "esys": {"timeout_s": 600},
-                                            "yade": {"timeout_s": 600}},
+                           backend_options={"numba": {"threads": 1, "material": MAT},
+                                            "esys": {"timeout_s": 600, "material": MAT},
+                                            "yade": {"timeout_s": 600, "material": MAT}},
                            scene_options={"static": {"platen_speed_m_s": 1.0,
                                                      "record_every": 50}},
                            show_progress=False)
