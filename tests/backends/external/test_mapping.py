@@ -20,9 +20,12 @@ from shapematters.backends.mapping import (
     yade_material,
     yade_wall_young,
 )
+from shapematters.backends.material import PLACEHOLDER_MATERIAL
 from shapematters.errors import InputError, SetupError
 
-MAT = load_material()
+#: The placeholder siltstone: bond and contact Poisson ratios equal (0.25) and no static
+#: friction coefficient of its own, which the formulas below assume.
+MAT = load_material(PLACEHOLDER_MATERIAL)
 E = MAT.bond_youngs_modulus_Pa
 NU = MAT.bond_poisson_ratio
 C = MAT.bond_cohesion_Pa
