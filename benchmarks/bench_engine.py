@@ -11,7 +11,13 @@ Scenes
 When ``backends.available()`` says ESyS-Particle or YADE are usable, their
 ``measure_throughput(specimen, n_steps)`` runs on the same packing in the same
 run and the ratios are printed; their start-up and file exchange are reported
-apart from the stepping.  The built-in engine uses its defaults (rest length
+apart from the stepping.  ESyS-Particle is also timed as its users run it, by
+the plain script of :mod:`shapematters.backends.esys_plain` with no field
+saver (``plain_throughput``: ``sim.run()`` alone), and the ratio against it is
+the per-core figure of issue 18: the ESyS run has one worker process (``mpirun
+-np 2``: a master and one worker), Numba one thread.  Every engine runs the
+same static scene with frictionless platens (ESyS-Particle's walls have no
+friction).  The built-in engine uses its defaults (rest length
 r1 + r2, the packer's touching bonds); each of its timings is the best of
 three (one with ``--quick``), since the machine is shared.  Memory per particle
 is the bytes of the engine's state arrays; the process's peak RSS is given too.
@@ -20,8 +26,8 @@ and YADE 1.1e6 particle-steps/s on a 16 187-particle GenGeo disk;
 2.5e5 and 2.1e5 on a 15 000-particle hexagonal block.
 
 Results go to ``benchmarks/results/bench_engine.json`` (``bench_engine_quick.json``
-with ``--quick``).  Run:
-``python benchmarks/bench_engine.py [--quick]``.
+with ``--quick``, or the file ``--out`` names).  Run:
+``python benchmarks/bench_engine.py [--quick] [--out FILE.json]``.
 """
 
 from __future__ import annotations
@@ -42,6 +48,16 @@ from _machine import cpu_model  # noqa: E402
 ANCHORS = {"esys_disk_particle_steps_per_s": 1.5e6, "yade_disk_particle_steps_per_s": 1.1e6,
            "esys_block_particle_steps_per_s": 2.5e5, "yade_block_particle_steps_per_s": 2.1e5}
 RESULTS = Path(__file__).parent / "results"
+#: issue 18's targets: Numba on one thread over ESyS-Particle's plain script on one worker,
+#: 2 threads over 1, and the engine's state in bytes per particle
+TARGETS = {"ratio_over_esys_plain": 10.0, "speedup_2_threads": 1.8, "bytes_per_particle": 600.0}
+
+
+def scene():
+    """The static scene every engine runs here: the default one with frictionless platens."""
+    from shapematters.backends.scenes import StaticScene
+
+    return StaticScene(platen_friction=0.0)
 
 
 def disk(particles: int, seed: int = 0):
@@ -69,7 +85,8 @@ def fcc_block(particles: int = 15_000, radius_mm: float = 0.25):
 def measure(engine, specimen, n_steps: int, repeats: int = 1) -> dict:
     """The fastest of ``repeats`` timings (the machine is shared: the best run is the least
     disturbed one)."""
-    rows = [engine.measure_throughput(specimen, n_steps=n_steps) for _ in range(repeats)]
+    rows = [engine.measure_throughput(specimen, n_steps=n_steps, scene=scene())
+            for _ in range(repeats)]
     row = max(rows, key=lambda r: r["particle_steps_per_s"])
     row["specimen"] = specimen.name
     row["repeats"] = repeats
@@ -81,7 +98,8 @@ def _load() -> list[float]:
 
 
 def main(quick: bool = False, steps: int | None = None, repeats: int | None = None,
-         sizes: tuple[int, ...] | None = None, scaling_only: bool = False) -> dict:
+         sizes: tuple[int, ...] | None = None, scaling_only: bool = False,
+         out_name: str | None = None) -> dict:
     import numba
 
     from shapematters import backends
@@ -101,8 +119,9 @@ def main(quick: bool = False, steps: int | None = None, repeats: int | None = No
                           "contacts); peak_rss_bytes: the benchmark process's peak resident set "
                           "(Python, Numba and every specimen built so far)"}
     t0 = time.perf_counter()
-    out_file = RESULTS / ("bench_engine_quick.json" if quick else
-                          "bench_engine_scaling.json" if scaling_only else "bench_engine.json")
+    default = ("bench_engine_quick.json" if quick else
+               "bench_engine_scaling.json" if scaling_only else "bench_engine.json")
+    out_file = RESULTS / (out_name or default)
 
     def save(stage: str) -> None:
         """Write what is measured so far (a long run on a shared machine may be cut short)."""
@@ -140,9 +159,11 @@ def main(quick: bool = False, steps: int | None = None, repeats: int | None = No
     print("2-thread speed-up:", out["speedup_2_threads"])
     print("ratio to the ESyS anchors (1 core):", out["ratio_to_esys_anchor"])
     save("numba")
-    # external engines on the same packings, same run
+    # external engines on the same packings, same run: ESyS-Particle's plain script first
     status = backends.available()
     out["ratio_numba_over_engine"] = {}
+    if status.get("esys", (False, ""))[0]:
+        _esys_plain(out, one, (reference, block), max(100, steps // 4), save)
     for name in ("esys", "yade"):
         ok, reason = status.get(name, (False, "not registered"))
         if not ok:
@@ -161,7 +182,49 @@ def main(quick: bool = False, steps: int | None = None, repeats: int | None = No
                   f"{row['file_exchange_s']:.2f} s; numba / {name} = {ratio:.2f}", flush=True)
             save(f"{name}_{specimen.name}")
     _scaling(out, reference, sizes, steps, repeats, save)
+    _summary(out)
     return out
+
+
+def _esys_plain(out, one, specimens, n_steps, save) -> None:
+    """ESyS-Particle by the plain script, no field saver, on the same packings (module doc)."""
+    from shapematters.backends.esys_plain import plain_throughput
+
+    for specimen in specimens:
+        row = plain_throughput(specimen, n_steps=n_steps, scene=scene())
+        row["specimen"] = specimen.name
+        row["load_average"] = _load()
+        ratio = one[specimen.name]["particle_steps_per_s"] / row["particle_steps_per_s"]
+        row["ratio_numba_over_engine"] = ratio
+        out["ratio_numba_over_engine"][f"esys-plain_{specimen.name}"] = ratio
+        out["runs"].append(row)
+        print(f"esys plain script {specimen.name}: {row['particle_steps_per_s']:.3g} "
+              f"particle-steps/s (sim.run() alone); numba / esys plain = {ratio:.2f}", flush=True)
+        save(f"esys-plain_{specimen.name}")
+
+
+def _summary(out) -> None:
+    """Issue 18's targets against this run's figures, printed and stored."""
+    ratios = out.get("ratio_numba_over_engine", {})
+    memory = [r["memory_bytes_per_particle"] for r in out.get("scaling", [])]
+    ns = [r["ns_per_particle_step"] for r in out.get("scaling", [])]
+    rows = {f"numba 1 thread / esys plain script, {k.split('_', 1)[1]}": (
+        v, TARGETS["ratio_over_esys_plain"]) for k, v in ratios.items()
+        if k.startswith("esys-plain_")}
+    rows.update({f"2 threads / 1, {k}": (v, TARGETS["speedup_2_threads"])
+                 for k, v in out.get("speedup_2_threads", {}).items()})
+    if memory:
+        rows["bytes per particle (largest)"] = (max(memory), TARGETS["bytes_per_particle"])
+    out["targets"] = {k: {"measured": v, "target": t,
+                          "met": v <= t if k.startswith("bytes") else v >= t}
+                      for k, (v, t) in rows.items()}
+    if len(ns) > 1:
+        out["targets"]["cost per particle-step, largest N / smallest N"] = {
+            "measured": ns[-1] / ns[0], "target": None, "met": None}
+    for k, v in out["targets"].items():
+        verdict = "" if v["met"] is None else ("met" if v["met"] else "NOT met")
+        target = "" if v["target"] is None else f" (target {v['target']:g})"
+        print(f"target: {k}: {v['measured']:.3g}{target} {verdict}", flush=True)
 
 
 def _scaling(out, reference, sizes, steps, repeats, save) -> None:
@@ -198,9 +261,10 @@ def _cli() -> None:
     parser.add_argument("--sizes", type=int, nargs="+", help="particle counts of the scaling")
     parser.add_argument("--scaling-only", action="store_true",
                         help="only the scaling in N (to bench_engine_scaling.json)")
+    parser.add_argument("--out", help="results file name in benchmarks/results/")
     args = parser.parse_args()
     main(args.quick, args.steps, args.repeats, tuple(args.sizes) if args.sizes else None,
-         args.scaling_only)
+         args.scaling_only, args.out)
 
 
 if __name__ == "__main__":
