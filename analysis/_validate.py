@@ -79,6 +79,21 @@ def require_columns(df: pd.DataFrame, columns: str | Sequence[str], role: str) -
     return names
 
 
+def check_single_column(name: object, role: str) -> str:
+    """The one column name that ``name`` gives (a name or a one-name list)."""
+    names = column_list(name, role)
+    if len(names) != 1:
+        raise InputError(f"{role} must be one column name, got {len(names)}")
+    return names[0]
+
+
+def require_response(df: pd.DataFrame, response: object) -> str:
+    """The response column's name, checked to be one numeric column of ``df``."""
+    response = check_single_column(response, "response")
+    require_columns(df, [response], "response")
+    return response
+
+
 def check_nan_policy(nan_policy: str) -> str:
     if nan_policy not in NAN_POLICIES:
         raise InputError(
@@ -106,6 +121,21 @@ def complete_rows(
             f"{_preview(columns)} ({_preview(dropped)}); fill them or pass nan_policy='omit'"
         )
     return sub.loc[finite], dropped
+
+
+def dropped_rows(labels: Sequence, finite: np.ndarray, nan_policy: str, what: str) -> tuple:
+    """Labels of the rows that ``finite`` marks incomplete; refused with ``"raise"``.
+
+    For the array inputs (``what`` names them, e.g. "x or y"); tables go through
+    :func:`complete_rows`.
+    """
+    dropped = tuple(label for label, ok in zip(labels, finite, strict=True) if not ok)
+    if dropped and nan_policy == "raise":
+        raise InputError(
+            f"{len(dropped)} row(s) of {what} are missing or non-finite; "
+            "fill them or pass nan_policy='omit'"
+        )
+    return dropped
 
 
 def dropped_note(dropped: Sequence) -> str:

@@ -30,8 +30,9 @@ from shapematters.analysis._validate import (
     is_constant,
     join_notes,
     require_columns,
+    require_response,
 )
-from shapematters.analysis.regression import check_single_column, fit_ols
+from shapematters.analysis.regression import fit_ols
 from shapematters.analysis.results import BootstrapResult
 from shapematters.analysis.status import Status
 from shapematters.analysis.stepwise import DEFAULT_TOLERANCE, _check_options, forward_select_fast
@@ -85,8 +86,7 @@ def bootstrap(
         undefined are counted in ``intervals["n_valid"]``.
     """
     df = as_frame(df)
-    response = check_single_column(response, "response")
-    require_columns(df, [response], "response")
+    response = require_response(df, response)
     predictors = [] if len(predictors) == 0 else require_columns(df, predictors, "predictors")
     cand = None if candidates is None else require_columns(df, candidates, "candidates")
     if response in predictors or (cand and response in cand):

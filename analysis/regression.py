@@ -22,7 +22,6 @@ import pandas as pd
 from shapematters.analysis._validate import (
     as_frame,
     check_nan_policy,
-    column_list,
     complete_rows,
     dropped_note,
     is_constant,
@@ -31,6 +30,10 @@ from shapematters.analysis._validate import (
 )
 from shapematters.analysis.status import Status
 from shapematters.errors import InputError
+
+#: RSS at or below this share of the total sum of squares is an exact fit: the
+#: t values divide by zero and ln RSS is round-off, so callers state the case instead.
+EXACT_FIT_SHARE = 1e-24
 
 #: Significance-star thresholds of the paper's Figure 7, strictest first.
 STAR_LEVELS = ((0.001, "***"), (0.01, "**"), (0.05, "*"))
@@ -65,6 +68,21 @@ def significance_stars(pvalue: float) -> str:
     return ""
 
 
+def is_exact_fit(rss, tss):
+    """True where a residual sum of squares is round-off of the total (an exact fit)."""
+    return rss <= EXACT_FIT_SHARE * tss
+
+
+def design_matrix(X: np.ndarray) -> np.ndarray:
+    """[1, X]: the design of y ~ 1 + X (X of shape (n, p), p may be 0)."""
+    return np.column_stack([np.ones(len(X)), X])
+
+
+def adjusted_r2(r2: float, n: int, n_coef: int) -> float:
+    """1 - (1 - R^2)(n - 1)/(n - n_coef), n_coef counting the intercept."""
+    return 1.0 - (1.0 - r2) * (n - 1) / (n - n_coef)
+
+
 def fit_ols(y: np.ndarray, X: np.ndarray, names: Sequence[str] | None = None):
     """statsmodels OLS of y on [1, X]; returns the results wrapper.
 
@@ -77,7 +95,7 @@ def fit_ols(y: np.ndarray, X: np.ndarray, names: Sequence[str] | None = None):
 
     y = np.asarray(y, dtype=float)
     X = np.asarray(X, dtype=float).reshape(y.size, -1)
-    exog = np.column_stack([np.ones(y.size), X])
+    exog = design_matrix(X)
     if names is not None:
         exog = pd.DataFrame(exog, columns=["const", *names])
     with warnings.catch_warnings(), np.errstate(divide="ignore", invalid="ignore"):
@@ -196,7 +214,7 @@ def _one_pair(df, response, predictor, nan_policy, n_permutations, seed) -> dict
         r2=r2,
         adj_r2=float(res.rsquared_adj),
     )
-    if res.ssr <= 1e-24 * res.centered_tss:
+    if is_exact_fit(res.ssr, res.centered_tss):
         # t = b1 / 0: the p-value is 0 in the limit; say so rather than divide.
         row["pvalue"] = 0.0
         row["message"] = join_notes("perfect fit (RSS = 0)", row["message"])
@@ -240,8 +258,3 @@ def permutation_pvalue(x: np.ndarray, y: np.ndarray, n_resamples: int, rng) -> f
     return float(res.pvalue)
 
 
-def check_single_column(name: object, role: str) -> str:
-    names = column_list(name, role)
-    if len(names) != 1:
-        raise InputError(f"{role} must be one column name, got {len(names)}")
-    return names[0]

@@ -34,6 +34,7 @@ predictors.  Tests check that both engines choose the same predictors.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
@@ -46,8 +47,9 @@ from shapematters.analysis._validate import (
     is_constant,
     join_notes,
     require_columns,
+    require_response,
 )
-from shapematters.analysis.regression import check_single_column, fit_ols
+from shapematters.analysis.regression import fit_ols, is_exact_fit
 from shapematters.analysis.results import StepwiseResult
 from shapematters.analysis.status import Status
 from shapematters.errors import InputError
@@ -134,8 +136,7 @@ def stepwise(
         ``message`` and ``trace``.
     """
     df = as_frame(df)
-    response = check_single_column(response, "response")
-    require_columns(df, [response], "response")
+    response = require_response(df, response)
     candidates = require_columns(df, candidates, "candidates")
     if response in candidates:
         raise InputError(
@@ -164,85 +165,117 @@ def stepwise(
         notes.append(
             "constant candidate(s) skipped: " + ", ".join(candidates[j] for j in constant)
         )
-    trace: list[dict] = []
-    steps: list[dict] = []
-    selected: list[int] = []
-    current_adj = 0.0
-    stop_reason = ""
-    collinear_noted: set[int] = set()
+    selection = _select(y, X, candidates, constant, alpha_in, tolerance, max_predictors)
+    if selection.collinear:
+        notes.append(
+            "collinear candidate(s) skipped (tolerance < "
+            f"{tolerance:g}): " + ", ".join(candidates[j] for j in sorted(selection.collinear))
+        )
+    return _result(
+        response, candidates, tuple(selection.selected), selection.steps, selection.trace,
+        selection.stop_reason, y, X, n, dropped, alpha_in, Status.OK, join_notes(*notes),
+        clean,
+    )
+
+
+@dataclass
+class _Selection:
+    """The state of a forward selection: entered columns, the tables, why it stopped."""
+
+    selected: list[int] = field(default_factory=list)
+    steps: list[dict] = field(default_factory=list)
+    trace: list[dict] = field(default_factory=list)
+    collinear: set[int] = field(default_factory=set)
+    current_adj: float = 0.0
+    stop_reason: str = ""
+
+
+def _select(y, X, candidates, constant, alpha_in, tolerance, max_predictors) -> _Selection:
+    """The selection step, repeated: try every remaining candidate, enter the best or stop."""
+    state = _Selection()
+    n = int(y.size)
     step = 0
     while True:
         step += 1
-        k = len(selected)
-        if max_predictors is not None and k >= int(max_predictors):
-            stop_reason = f"reached max_predictors = {max_predictors}"
-            break
-        if n - k - 2 < 1:
-            stop_reason = (
-                f"another predictor would leave no residual degree of freedom (n = {n}, "
-                f"{k} entered)"
-            )
-            break
-        remaining = [j for j in range(len(candidates)) if j not in selected]
-        if not remaining:
-            stop_reason = "every candidate has entered"
-            break
-        pvals = np.full(len(remaining), np.nan)
-        adj = np.full(len(remaining), np.nan)
-        rows = []
-        for pos, j in enumerate(remaining):
-            row = dict.fromkeys(TRACE_COLUMNS, np.nan)
-            row.update(step=step, candidate=candidates[j])
-            rows.append(row)
-            if j in constant:
-                row["outcome"] = "constant"
-                continue
-            tol = 1.0 if not selected else 1.0 - float(fit_ols(X[:, j], X[:, selected]).rsquared)
-            row["tolerance"] = tol
-            if tol < tolerance:
-                row["outcome"] = "collinear"
-                collinear_noted.add(j)
-                continue
-            res = fit_ols(y, X[:, selected + [j]])
-            rss_zero = res.ssr <= 1e-24 * res.centered_tss
-            row.update(
-                partial_t=float(res.tvalues[-1]),
-                partial_p=0.0 if rss_zero else float(res.pvalues[-1]),
-                r2=float(res.rsquared),
-                adj_r2=float(res.rsquared_adj),
-                outcome="not entered",
-            )
-            pvals[pos] = row["partial_p"]
-            adj[pos] = row["adj_r2"]
-        trace.extend(rows)
-        best, reason = _choose(pvals, adj, current_adj, alpha_in)
-        if reason:
-            stop_reason = reason
-            break
-        j = remaining[best]
-        rows[best]["outcome"] = "entered"
-        steps.append(
-            {
-                "step": step,
-                "predictor": candidates[j],
-                "partial_p": rows[best]["partial_p"],
-                "partial_t": rows[best]["partial_t"],
-                "r2": rows[best]["r2"],
-                "adj_r2": rows[best]["adj_r2"],
-                "delta_adj_r2": rows[best]["adj_r2"] - current_adj,
-            }
+        remaining = [j for j in range(len(candidates)) if j not in state.selected]
+        state.stop_reason = _stop_before_step(n, len(state.selected), remaining, max_predictors)
+        if state.stop_reason:
+            return state
+        rows, pvals, adj = _try_candidates(
+            step, y, X, candidates, remaining, state, constant, tolerance
         )
-        selected.append(j)
-        current_adj = rows[best]["adj_r2"]
-    if collinear_noted:
-        notes.append(
-            "collinear candidate(s) skipped (tolerance < "
-            f"{tolerance:g}): " + ", ".join(candidates[j] for j in sorted(collinear_noted))
+        state.trace.extend(rows)
+        best, state.stop_reason = _choose(pvals, adj, state.current_adj, alpha_in)
+        if state.stop_reason:
+            return state
+        _enter(state, step, remaining[best], rows[best], candidates)
+
+
+def _stop_before_step(n: int, k: int, remaining: list[int], max_predictors) -> str:
+    """Why no further predictor may be tried with ``k`` entered ('' when one may)."""
+    if max_predictors is not None and k >= int(max_predictors):
+        return f"reached max_predictors = {max_predictors}"
+    if n - k - 2 < 1:
+        return (
+            f"another predictor would leave no residual degree of freedom (n = {n}, "
+            f"{k} entered)"
         )
-    return _result(
-        response, candidates, tuple(selected), steps, trace, stop_reason, y, X, n, dropped,
-        alpha_in, Status.OK, join_notes(*notes), clean,
+    if not remaining:
+        return "every candidate has entered"
+    return ""
+
+
+def _try_candidates(step, y, X, candidates, remaining, state, constant, tolerance):
+    """Trace rows of one step, and each remaining candidate's partial p and adjusted R^2.
+
+    NaN p and adjusted R^2 mark a candidate that was not fitted (constant or collinear).
+    """
+    selected = state.selected
+    pvals = np.full(len(remaining), np.nan)
+    adj = np.full(len(remaining), np.nan)
+    rows = []
+    for pos, j in enumerate(remaining):
+        row = dict.fromkeys(TRACE_COLUMNS, np.nan)
+        row.update(step=step, candidate=candidates[j])
+        rows.append(row)
+        if j in constant:
+            row["outcome"] = "constant"
+            continue
+        tol = 1.0 if not selected else 1.0 - float(fit_ols(X[:, j], X[:, selected]).rsquared)
+        row["tolerance"] = tol
+        if tol < tolerance:
+            row["outcome"] = "collinear"
+            state.collinear.add(j)
+            continue
+        res = fit_ols(y, X[:, selected + [j]])
+        row.update(
+            partial_t=float(res.tvalues[-1]),
+            partial_p=0.0 if is_exact_fit(res.ssr, res.centered_tss) else float(res.pvalues[-1]),
+            r2=float(res.rsquared),
+            adj_r2=float(res.rsquared_adj),
+            outcome="not entered",
+        )
+        pvals[pos] = row["partial_p"]
+        adj[pos] = row["adj_r2"]
+    return rows, pvals, adj
+
+
+def _enter(state: _Selection, step: int, j: int, row: dict, candidates) -> None:
+    """Enter candidate ``j`` (its trace row ``row``) and record the step."""
+    row["outcome"] = "entered"
+    state.steps.append(
+        {
+            "step": step,
+            "predictor": candidates[j],
+            "partial_p": row["partial_p"],
+            "partial_t": row["partial_t"],
+            "r2": row["r2"],
+            "adj_r2": row["adj_r2"],
+            "delta_adj_r2": row["adj_r2"] - state.current_adj,
+        }
     )
+    state.selected.append(j)
+    state.current_adj = row["adj_r2"]
 
 
 def _result(
@@ -321,7 +354,7 @@ def forward_select_fast(
             break
         ey, Ec = E[:, 0], E[:, 1:]
         rss_s = float(ey @ ey)  # TSS = 1 after scaling
-        if rss_s <= 1e-24:  # the current model already fits exactly: nothing can enter
+        if is_exact_fit(rss_s, 1.0):  # the current model already fits exactly: nothing enters
             break
         tol = np.einsum("ij,ij->j", Ec, Ec)  # 1 - R^2(c ~ 1 + S): columns had unit norm
         usable_now = open_ & (tol >= tolerance)
@@ -330,7 +363,7 @@ def forward_select_fast(
             rss_new = np.clip(rss_s - gain, 0.0, None)
             F = gain / (rss_new / df_resid)
             pvals = np.where(usable_now, special.fdtrc(1, df_resid, F), np.nan)
-            pvals = np.where(usable_now & (rss_new <= 1e-24), 0.0, pvals)
+            pvals = np.where(usable_now & is_exact_fit(rss_new, 1.0), 0.0, pvals)
         adj = 1.0 - rss_new * (n - 1) / df_resid
         best, reason = _choose(pvals, adj, current_adj, alpha_in)
         if reason:
