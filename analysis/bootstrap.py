@@ -32,7 +32,7 @@ from shapematters.analysis._validate import (
     require_columns,
     require_response,
 )
-from shapematters.analysis.regression import fit_ols
+from shapematters.analysis.regression import adjusted_r2, design_matrix, fit_ols
 from shapematters.analysis.results import BootstrapResult
 from shapematters.analysis.status import Status
 from shapematters.analysis.stepwise import DEFAULT_TOLERANCE, _check_options, forward_select_fast
@@ -86,6 +86,43 @@ def bootstrap(
         undefined are counted in ``intervals["n_valid"]``.
     """
     df = as_frame(df)
+    response, predictors, cand = _check_inputs(
+        df, response, predictors, candidates, n_resamples, seed, confidence, alpha_in, tolerance
+    )
+    used = list(dict.fromkeys([response, *predictors, *(cand or [])]))
+    clean, dropped = complete_rows(df, used, nan_policy)
+    y = clean[response].to_numpy()
+    X = clean[predictors].to_numpy() if predictors else np.empty((y.size, 0))
+    n_resamples = int(n_resamples)
+    indices = draw_specimens(np.random.default_rng(seed), n_resamples, y.size)
+
+    stat_names = ["r2", "adj_r2", "intercept", *[f"slope[{c}]" for c in predictors]]
+    estimate = model_statistics(y, X, "statsmodels")
+    dist = _resampled_statistics(y, X, indices)
+    intervals = percentile_intervals(dist, estimate, stat_names, confidence)
+    intervals.attrs["seed"] = seed
+    status, message = _outcome(estimate, dist, dropped)
+    selection = _selection_frequencies(y, clean, cand, indices, alpha_in, tolerance)
+    return BootstrapResult(
+        response=response,
+        predictors=tuple(predictors),
+        intervals=intervals,
+        distribution=pd.DataFrame(dist, columns=stat_names),
+        **selection,
+        indices=indices,
+        n_resamples=n_resamples,
+        seed=seed,
+        confidence=float(confidence),
+        n=int(y.size),
+        dropped=tuple(dropped),
+        status=status,
+        message=message,
+    )
+
+
+def _check_inputs(df, response, predictors, candidates, n_resamples, seed, confidence,
+                  alpha_in, tolerance):
+    """The response, predictor and candidate columns, after the option checks."""
     response = require_response(df, response)
     predictors = [] if len(predictors) == 0 else require_columns(df, predictors, "predictors")
     cand = None if candidates is None else require_columns(df, candidates, "candidates")
@@ -98,25 +135,38 @@ def bootstrap(
     if not 0.0 < float(confidence) < 1.0:
         raise InputError(f"confidence must be in (0, 1), got {confidence}")
     _check_options(alpha_in, tolerance, None)
-    used = list(dict.fromkeys([response, *predictors, *(cand or [])]))
-    clean, dropped = complete_rows(df, used, nan_policy)
-    y = clean[response].to_numpy()
-    X = clean[predictors].to_numpy() if predictors else np.empty((y.size, 0))
-    n, p = X.shape
-    n_resamples = int(n_resamples)
-    rng = np.random.default_rng(seed)
-    indices = rng.integers(0, n, size=(n_resamples, n)) if n else np.empty((n_resamples, 0), int)
+    return response, predictors, cand
 
-    stat_names = ["r2", "adj_r2", "intercept", *[f"slope[{c}]" for c in predictors]]
-    estimate = model_statistics(y, X, "statsmodels")
-    dist = np.full((n_resamples, len(stat_names)), np.nan)
-    for b in range(n_resamples):
+
+def draw_specimens(rng: np.random.Generator, n_resamples: int, n: int) -> np.ndarray:
+    """Case resampling of the specimens: (n_resamples, n) row indices drawn with replacement.
+
+    Drawn up front, in one call of ``rng``, so a seed fixes every resample.
+    """
+    if not n:
+        return np.empty((n_resamples, 0), int)
+    return rng.integers(0, n, size=(n_resamples, n))
+
+
+def _resampled_statistics(y: np.ndarray, X: np.ndarray, indices: np.ndarray) -> np.ndarray:
+    """:func:`model_statistics` (the lstsq engine) of every resample, one row each."""
+    dist = np.full((len(indices), X.shape[1] + 3), np.nan)
+    for b in range(len(indices)):
         idx = indices[b]
         dist[b] = model_statistics(y[idx], X[idx], "lstsq")
-    distribution = pd.DataFrame(dist, columns=stat_names)
+    return dist
+
+
+def percentile_intervals(dist: np.ndarray, estimate: np.ndarray, names: Sequence[str],
+                         confidence: float) -> pd.DataFrame:
+    """Percentile interval, mean, SE and count of the finite resamples of each statistic.
+
+    ``dist`` holds one row per resample and one column per statistic (NaN: undefined
+    on that resample); ``attrs`` record the method, level and number of resamples.
+    """
     lo_q, hi_q = (1.0 - confidence) / 2.0, (1.0 + confidence) / 2.0
     rows = []
-    for j, name in enumerate(stat_names):
+    for j, name in enumerate(names):
         col = dist[:, j]
         valid = col[np.isfinite(col)]
         rows.append(
@@ -132,11 +182,15 @@ def bootstrap(
         )
     intervals = pd.DataFrame(rows).set_index("statistic")
     intervals.attrs.update(
-        {"method": "percentile", "confidence": float(confidence), "n_resamples": n_resamples,
-         "seed": seed}
+        {"method": "percentile", "confidence": float(confidence), "n_resamples": len(dist)}
     )
+    return intervals
 
+
+def _outcome(estimate: np.ndarray, dist: np.ndarray, dropped: tuple) -> tuple[Status, str]:
+    """Status (undefined when the full-sample model is) and the notes on omitted data."""
     notes = [dropped_note(dropped)]
+    n_resamples = dist.shape[0]
     n_invalid = int(n_resamples - np.isfinite(dist[:, 0]).sum())
     if n_invalid:
         notes.append(
@@ -147,56 +201,49 @@ def bootstrap(
     if status != Status.OK:
         notes.insert(0, "the full-sample model is undefined (constant response or predictor, "
                         "or too few rows)")
+    return status, join_notes(*notes)
 
-    selection_frequency = selection_table = selected_sets = None
-    full_share = np.nan
-    if cand:
-        Xc = clean[cand].to_numpy()
-        full = forward_select_fast(y, Xc, alpha_in, tolerance=tolerance)
-        chosen = [forward_select_fast(y[idx], Xc[idx], alpha_in, tolerance=tolerance)
-                  for idx in indices]
-        counts = np.zeros(len(cand))
-        first = np.zeros(len(cand))
-        for sel in chosen:
-            counts[list(sel)] += 1
-            if sel:
-                first[sel[0]] += 1
-        selection_table = pd.DataFrame(
-            {
-                "selected": counts / n_resamples,
-                "entered_first": first / n_resamples,
-                "in_full_sample": [j in full for j in range(len(cand))],
-            },
-            index=pd.Index(cand, name="candidate"),
-        )
-        selection_frequency = selection_table["selected"].copy()
-        keys = [" + ".join(cand[j] for j in sorted(sel)) for sel in chosen]
-        tally = Counter(keys)
-        selected_sets = pd.DataFrame(
-            sorted(tally.items(), key=lambda kv: (-kv[1], kv[0])), columns=["set", "count"]
-        )
-        selected_sets["share"] = selected_sets["count"] / n_resamples
-        full_key = " + ".join(cand[j] for j in sorted(full))
-        full_share = float(tally.get(full_key, 0) / n_resamples)
 
-    return BootstrapResult(
-        response=response,
-        predictors=tuple(predictors),
-        intervals=intervals,
-        distribution=distribution,
-        selection_frequency=selection_frequency,
-        selection_table=selection_table,
-        selected_sets=selected_sets,
-        full_sample_set_share=full_share,
-        indices=indices,
-        n_resamples=n_resamples,
-        seed=seed,
-        confidence=float(confidence),
-        n=int(n),
-        dropped=tuple(dropped),
-        status=status,
-        message=join_notes(*notes),
+def _selection_frequencies(y, clean, cand, indices, alpha_in, tolerance) -> dict:
+    """Stepwise selection rerun on every resample: per-candidate shares and selected sets.
+
+    Returns the BootstrapResult fields: the selection table (share selected, share entered
+    first, in the full-sample selection) and its "selected" column, the table of selected
+    sets with their counts and shares, and the share of resamples that select the full
+    sample's set (None and NaN without candidates).
+    """
+    if not cand:
+        return {"selection_frequency": None, "selection_table": None, "selected_sets": None,
+                "full_sample_set_share": np.nan}
+    n_resamples = len(indices)
+    Xc = clean[cand].to_numpy()
+    full = forward_select_fast(y, Xc, alpha_in, tolerance=tolerance)
+    chosen = [forward_select_fast(y[idx], Xc[idx], alpha_in, tolerance=tolerance)
+              for idx in indices]
+    counts = np.zeros(len(cand))
+    first = np.zeros(len(cand))
+    for sel in chosen:
+        counts[list(sel)] += 1
+        if sel:
+            first[sel[0]] += 1
+    selection_table = pd.DataFrame(
+        {
+            "selected": counts / n_resamples,
+            "entered_first": first / n_resamples,
+            "in_full_sample": [j in full for j in range(len(cand))],
+        },
+        index=pd.Index(cand, name="candidate"),
     )
+    keys = [" + ".join(cand[j] for j in sorted(sel)) for sel in chosen]
+    tally = Counter(keys)
+    selected_sets = pd.DataFrame(
+        sorted(tally.items(), key=lambda kv: (-kv[1], kv[0])), columns=["set", "count"]
+    )
+    selected_sets["share"] = selected_sets["count"] / n_resamples
+    full_key = " + ".join(cand[j] for j in sorted(full))
+    return {"selection_frequency": selection_table["selected"].copy(),
+            "selection_table": selection_table, "selected_sets": selected_sets,
+            "full_sample_set_share": float(tally.get(full_key, 0) / n_resamples)}
 
 
 def model_statistics(y: np.ndarray, X: np.ndarray, engine: str = "statsmodels") -> np.ndarray:
@@ -215,7 +262,7 @@ def model_statistics(y: np.ndarray, X: np.ndarray, engine: str = "statsmodels") 
     out = np.full(p + 3, np.nan)
     if n < p + 2 or is_constant(y) or constant_columns(X).any():
         return out
-    design = np.column_stack([np.ones(n), X])
+    design = design_matrix(X)
     if engine == "statsmodels":
         if p > 1 and np.linalg.matrix_rank(design) < p + 1:
             return out
@@ -231,7 +278,7 @@ def model_statistics(y: np.ndarray, X: np.ndarray, engine: str = "statsmodels") 
     yc = y - y.mean()
     r2 = 1.0 - float(resid @ resid) / float(yc @ yc)
     out[0] = r2
-    out[1] = 1.0 - (1.0 - r2) * (n - 1) / (n - p - 1)
+    out[1] = adjusted_r2(r2, n, p + 1)
     out[2:] = coef
     return out
 

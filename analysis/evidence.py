@@ -36,6 +36,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from shapematters.analysis.bootstrap import draw_specimens
 from shapematters.analysis.stepwise import forward_select_fast
 from shapematters.errors import InputError
 
@@ -174,7 +175,7 @@ class Evidence:
         self.screen_threshold = float(screen_threshold)
         self.descriptor_set = descriptor_set
         rng = np.random.default_rng(self.seed)
-        self._draw_specimen = rng.integers(0, n, size=(self.n_resamples, n))
+        self._draw_specimen = draw_specimens(rng, self.n_resamples, n)
         self._draw_replicate = rng.integers(0, self.n_replicates, size=(self.n_resamples, n))
         self._cache: dict[str, Estimate] = {}
 
