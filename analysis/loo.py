@@ -12,7 +12,13 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from shapematters.analysis._validate import check_nan_policy, dropped_note, join_notes
+from shapematters.analysis._validate import (
+    check_nan_policy,
+    dropped_note,
+    dropped_rows,
+    join_notes,
+)
+from shapematters.analysis.regression import design_matrix, fit_ols
 from shapematters.analysis.results import LooResult
 from shapematters.analysis.status import Status
 from shapematters.errors import InputError
@@ -63,82 +69,100 @@ def loo_rmse(X, y, *, nan_policy: str = "omit") -> LooResult:
         has leverage 1 (its LOO fit is rank deficient); "failed" when the
         two computations disagree beyond 1e-8 relative.
     """
+    check_nan_policy(nan_policy)
+    X_arr, y_arr, index = _as_design(X, y)
+    finite = np.isfinite(y_arr) & np.isfinite(X_arr).all(axis=1)
+    dropped = dropped_rows(index, finite, nan_policy, "X or y")
+    X_arr, y_arr = X_arr[finite], y_arr[finite]
+    n, p = X_arr.shape
+    note = dropped_note(dropped)
+
+    why = _undetermined(X_arr)
+    if why:
+        return _outcome(n, p, note, Status.UNDEFINED, why)
+    press, why = press_statistic(y_arr, X_arr)
+    if why:
+        return _outcome(n, p, note, Status.UNDEFINED, why)
+    pred = loo_predictions(X_arr, y_arr)
+    rmse = float(np.sqrt(np.mean((y_arr - pred) ** 2)))
+    rmse_press = float(np.sqrt(press / n))
+    scale = max(abs(rmse), abs(rmse_press), np.finfo(float).tiny)
+    if abs(rmse - rmse_press) > AGREEMENT_RTOL * scale:
+        return _outcome(
+            n, p, note, Status.FAILED,
+            f"LOO RMSE {rmse:.6g} (refits) and sqrt(PRESS/n) {rmse_press:.6g} disagree: "
+            "the design is too ill-conditioned to trust either",
+            rmse, press, pred,
+        )
+    return _outcome(n, p, note, Status.OK, "", rmse, press, pred)
+
+
+def _outcome(n: int, p: int, note: str, status: Status, why: str, rmse=np.nan,
+             press=np.nan, pred=None) -> LooResult:
+    return LooResult(
+        rmse=float(rmse),
+        press=float(press),
+        rmse_press=float(np.sqrt(press / n)) if np.isfinite(press) and n else np.nan,
+        predictions=np.full(n, np.nan) if pred is None else pred,
+        n=n,
+        n_predictors=p,
+        status=status,
+        message=join_notes(why, note),
+    )
+
+
+def _undetermined(X: np.ndarray) -> str:
+    """Why the fits of y ~ 1 + X on n - 1 rows are not determined ('' when they are)."""
+    n, p = X.shape
+    if n < p + 2:
+        return f"LOO needs n >= p + 2 = {p + 2} rows for {p} predictor(s), got n = {n}"
+    rank = int(np.linalg.matrix_rank(design_matrix(X)))
+    if rank < p + 1:
+        return (
+            f"the design [1, X] is rank deficient (rank {rank} < {p + 1}): "
+            "a constant or perfectly collinear predictor"
+        )
+    return ""
+
+
+def press_statistic(y: np.ndarray, X: np.ndarray) -> tuple[float, str]:
+    """PRESS = sum (e_i / (1 - h_ii))^2 of y ~ 1 + X, from statsmodels' OLSInfluence.
+
+    Returns (PRESS, '') or (NaN, why) when a row has leverage 1: it alone fixes a
+    coefficient, so the fit without it is undetermined.
+    """
+    influence = fit_ols(y, X).get_influence()
+    leverage = influence.hat_matrix_diag
+    if np.max(leverage) > 1.0 - 1e-10:
+        worst = int(np.argmax(leverage))
+        return np.nan, (
+            f"row {worst} has leverage 1 (it alone fixes a coefficient), so its "
+            "leave-one-out fit is undetermined"
+        )
+    return float(influence.ess_press), ""
+
+
+def loo_predictions(X: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """The LOO refit: each y_i predicted by y ~ 1 + X fitted without row i (scikit-learn).
+
+    ``LinearRegression`` (``DummyRegressor`` predicting the mean when X has no column)
+    refitted on each split of ``LeaveOneOut``.  Inputs must be finite.
+    """
     import sklearn
     from sklearn.base import clone
     from sklearn.dummy import DummyRegressor
     from sklearn.linear_model import LinearRegression
     from sklearn.model_selection import LeaveOneOut
 
-    from shapematters.analysis.regression import fit_ols
-
-    check_nan_policy(nan_policy)
-    X_arr, y_arr, index = _as_design(X, y)
-    finite = np.isfinite(y_arr) & np.isfinite(X_arr).all(axis=1)
-    dropped = tuple(i for i, ok in zip(index, finite, strict=True) if not ok)
-    if dropped and nan_policy == "raise":
-        raise InputError(
-            f"{len(dropped)} row(s) of X or y are missing or non-finite; "
-            "fill them or pass nan_policy='omit'"
-        )
-    X_arr, y_arr = X_arr[finite], y_arr[finite]
-    n, p = X_arr.shape
-    note = dropped_note(dropped)
-
-    def outcome(status: Status, why: str, rmse=np.nan, press=np.nan, pred=None) -> LooResult:
-        return LooResult(
-            rmse=float(rmse),
-            press=float(press),
-            rmse_press=float(np.sqrt(press / n)) if np.isfinite(press) and n else np.nan,
-            predictions=np.full(n, np.nan) if pred is None else pred,
-            n=n,
-            n_predictors=p,
-            status=status,
-            message=join_notes(why, note),
-        )
-
-    if n < p + 2:
-        return outcome(
-            Status.UNDEFINED,
-            f"LOO needs n >= p + 2 = {p + 2} rows for {p} predictor(s), got n = {n}",
-        )
-    design = np.column_stack([np.ones(n), X_arr])
-    rank = int(np.linalg.matrix_rank(design))
-    if rank < p + 1:
-        return outcome(
-            Status.UNDEFINED,
-            f"the design [1, X] is rank deficient (rank {rank} < {p + 1}): "
-            "a constant or perfectly collinear predictor",
-        )
-    influence = fit_ols(y_arr, X_arr).get_influence()
-    leverage = influence.hat_matrix_diag
-    if np.max(leverage) > 1.0 - 1e-10:
-        worst = int(np.argmax(leverage))
-        return outcome(
-            Status.UNDEFINED,
-            f"row {worst} has leverage 1 (it alone fixes a coefficient), so its "
-            "leave-one-out fit is undetermined",
-        )
-    press = float(influence.ess_press)
+    n, p = X.shape
     estimator = DummyRegressor(strategy="mean") if p == 0 else LinearRegression()
-    features = np.zeros((n, 1)) if p == 0 else X_arr
+    features = np.zeros((n, 1)) if p == 0 else X
     # the plain loop over LeaveOneOut's splits is what cross_val_predict does, without
     # its joblib set-up (~50 ms per call, most of a stepwise run at n = 19)
     pred = np.empty(n)
-    # inputs were checked finite above: skip scikit-learn's per-call re-validation
+    # inputs were checked finite: skip scikit-learn's per-call re-validation
     with sklearn.config_context(assume_finite=True, skip_parameter_validation=True):
         for train, test in LeaveOneOut().split(features):
-            fitted = clone(estimator).fit(features[train], y_arr[train])
+            fitted = clone(estimator).fit(features[train], y[train])
             pred[test] = fitted.predict(features[test])
-    rmse = float(np.sqrt(np.mean((y_arr - pred) ** 2)))
-    rmse_press = float(np.sqrt(press / n))
-    scale = max(abs(rmse), abs(rmse_press), np.finfo(float).tiny)
-    if abs(rmse - rmse_press) > AGREEMENT_RTOL * scale:
-        return outcome(
-            Status.FAILED,
-            f"LOO RMSE {rmse:.6g} (refits) and sqrt(PRESS/n) {rmse_press:.6g} disagree: "
-            "the design is too ill-conditioned to trust either",
-            rmse,
-            press,
-            pred,
-        )
-    return outcome(Status.OK, "", rmse, press, pred)
+    return pred
