@@ -37,10 +37,11 @@ import pandas as pd
 from shapematters.analysis._validate import (
     check_nan_policy,
     dropped_note,
+    dropped_rows,
     is_constant,
     join_notes,
 )
-from shapematters.analysis.regression import fit_ols
+from shapematters.analysis.regression import adjusted_r2, design_matrix, fit_ols, is_exact_fit
 from shapematters.analysis.results import ModelComparison, ModelFit
 from shapematters.analysis.status import Status
 from shapematters.errors import InputError
@@ -108,7 +109,6 @@ def _as_vector(v, name: str) -> tuple[np.ndarray, str, list]:
 
 def _fit_polynomial(name: str, x: np.ndarray, y: np.ndarray) -> ModelFit:
     degree = N_COEF[name] - 1
-    n = x.size
     n_coef = N_COEF[name]
     design = np.column_stack([x**d for d in range(1, degree + 1)])
     empty = dict(name=name, params={}, n_coef=n_coef, rss=np.nan, r2=np.nan, adj_r2=np.nan,
@@ -119,7 +119,7 @@ def _fit_polynomial(name: str, x: np.ndarray, y: np.ndarray) -> ModelFit:
             **empty, status=Status.UNDEFINED,
             message=f"{name} fit needs {n_coef} distinct x values, got {distinct}",
         )
-    if np.linalg.matrix_rank(np.column_stack([np.ones(n), design])) < n_coef:
+    if np.linalg.matrix_rank(design_matrix(design)) < n_coef:
         return ModelFit(**empty, status=Status.UNDEFINED,
                         message=f"{name} design is rank deficient")
     res = fit_ols(y, design)
@@ -136,7 +136,7 @@ def _scored(name, params, x, y, result, status, message) -> ModelFit:
     rss = float(resid @ resid)
     tss = float(((y - y.mean()) ** 2).sum())
     r2 = 1.0 - rss / tss
-    adj = 1.0 - (1.0 - r2) * (n - 1) / (n - n_coef) if n > n_coef else np.nan
+    adj = adjusted_r2(r2, n, n_coef) if n > n_coef else np.nan
     return ModelFit(name=name, params=params, n_coef=n_coef, rss=rss, r2=r2, adj_r2=adj,
                     result=result, status=status, message=message)
 
@@ -226,106 +226,26 @@ def compare_models(
         non-positive data for the power law) or "failed" (no convergence) and
         takes no part in the selection.
     """
-    _check_criterion(criterion)
-    check_nan_policy(nan_policy)
-    unknown = [m for m in models if m not in MODELS]
-    if unknown or not models:
-        raise InputError(f"unknown model(s) {unknown}; choose from {', '.join(MODELS)}")
-    if not 0.0 < float(confidence) < 1.0:
-        raise InputError(f"confidence must be in (0, 1), got {confidence}")
-    if int(grid_points) < 2:
-        raise InputError(f"grid_points must be >= 2, got {grid_points}")
+    _check_options(criterion, nan_policy, models, confidence, grid_points)
     x_arr, x_name, x_index = _as_vector(x, "x")
     y_arr, y_name, _ = _as_vector(y, "y")
     if x_arr.size != y_arr.size:
         raise InputError(f"x has {x_arr.size} values but y has {y_arr.size}; pair them row by row")
     finite = np.isfinite(x_arr) & np.isfinite(y_arr)
     labels = x_index if x_index is not None else list(range(x_arr.size))
-    dropped = tuple(lab for lab, ok in zip(labels, finite, strict=True) if not ok)
-    if dropped and nan_policy == "raise":
-        raise InputError(
-            f"{len(dropped)} row(s) of x or y are missing or non-finite; "
-            "fill them or pass nan_policy='omit'"
-        )
+    dropped = dropped_rows(labels, finite, nan_policy, "x or y")
     x_arr, y_arr = x_arr[finite], y_arr[finite]
     n = int(x_arr.size)
-    note = dropped_note(dropped)
 
-    fits: dict[str, ModelFit] = {}
-    for name in models:
-        empty = dict(name=name, params={}, n_coef=N_COEF[name], rss=np.nan, r2=np.nan,
-                     adj_r2=np.nan, result=None)
-        if n < 2 or is_constant(y_arr):
-            why = f"n = {n} rows" if n < 2 else "y is constant: R2 and the fit are undefined"
-            fits[name] = ModelFit(**empty, status=Status.UNDEFINED, message=why)
-        elif is_constant(x_arr):
-            fits[name] = ModelFit(**empty, status=Status.UNDEFINED,
-                                  message="x is constant: no slope can be fitted")
-        elif name == "power":
-            fits[name] = _fit_power(x_arr, y_arr, power_max_nfev)
-        else:
-            fits[name] = _fit_polynomial(name, x_arr, y_arr)
-
-    rows = []
-    tss = float(((y_arr - y_arr.mean()) ** 2).sum()) if n else 0.0
-    for name, fit in fits.items():
-        k = parameter_count(fit.n_coef, criterion)
-        # RSS at round-off level is an exact fit: ln RSS would be an artefact, not a score
-        exact = fit.ok and fit.rss <= 1e-24 * tss
-        value = aicc(fit.rss, n, fit.n_coef, criterion) if fit.ok and not exact else np.nan
-        status, message = fit.status, fit.message
-        if fit.ok and not np.isfinite(value):
-            status = Status.UNDEFINED
-            why = (
-                f"AICc needs n > K + 1 = {k + 1}, got n = {n}"
-                if n <= k + 1
-                else "perfect fit (RSS = 0): ln RSS = -inf"
-            )
-            message = join_notes(why, message)
-        rows.append(
-            {
-                "model": name,
-                "n_coef": fit.n_coef,
-                "k": k,
-                "n": n,
-                "rss": fit.rss,
-                "r2": fit.r2,
-                "adj_r2": fit.adj_r2,
-                "aicc": value,
-                "status": status.value,
-                "message": message,
-                "criterion": criterion,
-            }
-        )
-    table = pd.DataFrame(rows)
-    defined = np.isfinite(table["aicc"].to_numpy())
-    if defined.any():
-        best = float(table.loc[defined, "aicc"].min())
-        table["delta_aicc"] = table["aicc"] - best
-        rel = np.exp(-0.5 * table["delta_aicc"].to_numpy())
-        table["akaike_weight"] = np.where(defined, rel / np.nansum(rel), np.nan)
-        selected = str(table.loc[table["aicc"] == best, "model"].iloc[0])
-    else:
-        table["delta_aicc"] = np.nan
-        table["akaike_weight"] = np.nan
-        selected = None
-    table["selected"] = table["model"] == selected
-    table = table[TABLE_COLUMNS]
-    table.attrs["criterion"] = criterion
-
+    fits = {name: _fit_model(name, x_arr, y_arr, power_max_nfev) for name in models}
+    table = aicc_table(fits, y_arr, criterion)
+    selected = next((str(r.model) for r in table.itertuples() if r.selected), None)
     grid = (
         np.linspace(x_arr.min(), x_arr.max(), int(grid_points)) if n else np.empty(0)
     )
     curves = pd.DataFrame({"x": grid, **{name: fit.predict(grid) for name, fit in fits.items()}})
     band = _linear_band(fits.get("linear"), grid, confidence, n)
-
-    if selected is None:
-        status = Status.UNDEFINED
-        message = join_notes("no model has a defined AICc", note)
-    else:
-        status = Status.OK
-        problems = [f"{r.model}: {r.message}" for r in table.itertuples() if r.status != "ok"]
-        message = join_notes(*problems, note)
+    status, message = _outcome(table, selected, dropped_note(dropped))
     return ModelComparison(
         table=table,
         fits=fits,
@@ -344,11 +264,99 @@ def compare_models(
     )
 
 
+def _check_options(criterion, nan_policy, models, confidence, grid_points) -> None:
+    _check_criterion(criterion)
+    check_nan_policy(nan_policy)
+    unknown = [m for m in models if m not in MODELS]
+    if unknown or not models:
+        raise InputError(f"unknown model(s) {unknown}; choose from {', '.join(MODELS)}")
+    if not 0.0 < float(confidence) < 1.0:
+        raise InputError(f"confidence must be in (0, 1), got {confidence}")
+    if int(grid_points) < 2:
+        raise InputError(f"grid_points must be >= 2, got {grid_points}")
+
+
+def _fit_model(name: str, x: np.ndarray, y: np.ndarray, power_max_nfev: int | None) -> ModelFit:
+    """One model's fit, or its undefined fit when the data cannot determine it."""
+    n = int(x.size)
+    empty = dict(name=name, params={}, n_coef=N_COEF[name], rss=np.nan, r2=np.nan,
+                 adj_r2=np.nan, result=None)
+    if n < 2 or is_constant(y):
+        why = f"n = {n} rows" if n < 2 else "y is constant: R2 and the fit are undefined"
+        return ModelFit(**empty, status=Status.UNDEFINED, message=why)
+    if is_constant(x):
+        return ModelFit(**empty, status=Status.UNDEFINED,
+                        message="x is constant: no slope can be fitted")
+    if name == "power":
+        return _fit_power(x, y, power_max_nfev)
+    return _fit_polynomial(name, x, y)
+
+
+def aicc_table(fits: dict[str, ModelFit], y: np.ndarray, criterion: str = "paper"
+               ) -> pd.DataFrame:
+    """The AICc table of fits of the same rows ``y``: one row per model (TABLE_COLUMNS).
+
+    A fit whose AICc is undefined (n <= K + 1, an exact fit) gets status "undefined" and
+    no score; delta AICc and Akaike weights are taken over the defined scores, and
+    ``selected`` marks the smallest (none when no score is defined).
+    """
+    n = int(y.size)
+    rows = []
+    tss = float(((y - y.mean()) ** 2).sum()) if n else 0.0
+    for name, fit in fits.items():
+        k = parameter_count(fit.n_coef, criterion)
+        # RSS at round-off level is an exact fit: ln RSS would be an artefact, not a score
+        exact = fit.ok and is_exact_fit(fit.rss, tss)
+        value = aicc(fit.rss, n, fit.n_coef, criterion) if fit.ok and not exact else np.nan
+        status, message = fit.status, fit.message
+        if fit.ok and not np.isfinite(value):
+            status = Status.UNDEFINED
+            why = (
+                f"AICc needs n > K + 1 = {k + 1}, got n = {n}"
+                if n <= k + 1
+                else "perfect fit (RSS = 0): ln RSS = -inf"
+            )
+            message = join_notes(why, message)
+        rows.append(
+            {"model": name, "n_coef": fit.n_coef, "k": k, "n": n, "rss": fit.rss, "r2": fit.r2,
+             "adj_r2": fit.adj_r2, "aicc": value, "status": status.value, "message": message,
+             "criterion": criterion}
+        )
+    table = _akaike_weights(pd.DataFrame(rows))[TABLE_COLUMNS]
+    table.attrs["criterion"] = criterion
+    return table
+
+
+def _akaike_weights(table: pd.DataFrame) -> pd.DataFrame:
+    """Add delta AICc, Akaike weights and the selected model (smallest AICc) to ``table``."""
+    defined = np.isfinite(table["aicc"].to_numpy())
+    if defined.any():
+        best = float(table.loc[defined, "aicc"].min())
+        table["delta_aicc"] = table["aicc"] - best
+        rel = np.exp(-0.5 * table["delta_aicc"].to_numpy())
+        table["akaike_weight"] = np.where(defined, rel / np.nansum(rel), np.nan)
+        selected = str(table.loc[table["aicc"] == best, "model"].iloc[0])
+    else:
+        table["delta_aicc"] = np.nan
+        table["akaike_weight"] = np.nan
+        selected = None
+    table["selected"] = table["model"] == selected
+    return table
+
+
+def _outcome(table: pd.DataFrame, selected: str | None, note: str) -> tuple[Status, str]:
+    """The comparison's status and message: each model's problem, the omitted rows."""
+    if selected is None:
+        return Status.UNDEFINED, join_notes("no model has a defined AICc", note)
+    problems = [f"{r.model}: {r.message}" for r in table.itertuples() if r.status != "ok"]
+    return Status.OK, join_notes(*problems, note)
+
+
 def _linear_band(fit: ModelFit | None, grid: np.ndarray, confidence: float, n: int):
     columns = ["x", "fit", "lower", "upper", "pred_lower", "pred_upper"]
     if fit is None or not fit.ok or n < 3:
         return pd.DataFrame({"x": grid, **{c: np.nan for c in columns[1:]}}, columns=columns)
-    exog = np.column_stack([np.ones(grid.size), grid])
+    exog = design_matrix(grid)
     with warnings.catch_warnings(), np.errstate(all="ignore"):
         warnings.simplefilter("ignore", RuntimeWarning)
         frame = fit.result.get_prediction(exog).summary_frame(alpha=1.0 - confidence)
