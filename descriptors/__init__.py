@@ -8,23 +8,27 @@
 * :func:`load_mesh` (read STL/PLY/OBJ/OFF, convert units, validate, repair),
 * :func:`screen` (Pearson inter-correlation screen with a documented rule),
 * :data:`DESCRIPTORS` (the catalogue: key, name, unit, formula, reference),
-  :data:`RETAINED` (the paper's seven keys).
+  :data:`RETAINED` (the paper's seven keys), :data:`METHODS` (the alternative
+  definitions of roughness and roundness, default first).
 """
 
-from shapematters.descriptors import shapes, surface  # test and benchmark helpers
-from shapematters.descriptors.catalogue import DESCRIPTORS, RETAINED, UNITS, Descriptor
+from shapematters.descriptors import form, outline, shapes, surface  # helpers
+from shapematters.descriptors.catalogue import DESCRIPTORS, METHODS, RETAINED, UNITS, Descriptor
 from shapematters.descriptors.meshio import load_mesh, repair_mesh, validate_mesh
 from shapematters.descriptors.screen import ScreenResult, screen
 from shapematters.descriptors.shape import compute
 
 __all__ = [
     "DESCRIPTORS",
+    "METHODS",
     "RETAINED",
     "UNITS",
     "Descriptor",
     "ScreenResult",
     "compute",
+    "form",
     "load_mesh",
+    "outline",
     "repair_mesh",
     "screen",
     "shapes",

@@ -201,3 +201,59 @@ def nearest_triangle(point, triangles, subset):
             best_index = t
             best_point = q
     return best, best_index, best_point
+
+
+@njit(cache=True)
+def ellipsoid_distance(points, semi_axes, steps):
+    """Signed distance (positive outside) from each row of ``points`` (first
+    octant) to the axis-aligned ellipsoid with ``semi_axes``.
+
+    Root of ``F(t) = sum_i (e_i y_i / (t + e_i^2))^2 - 1`` on
+    ``(-e_min^2, e_max |y|]``, where ``F`` decreases and is convex: Newton
+    steps kept inside a shrinking bracket, a bisection whenever a step would
+    leave it (at most ``steps`` iterations; typically 6-12).  Rows whose root
+    is not bracketed (inside the focal region, in the plane of the longer
+    axes) get NaN: the caller solves them in closed form (see
+    :func:`shapematters.descriptors.form.ellipsoid_signed_distance`).  A loop
+    per point: numpy's bisection spent 0.3 s per 14k-face rock in temporaries.
+    """
+    n = points.shape[0]
+    out = np.empty(n)
+    e2 = semi_axes * semi_axes
+    e_min2 = e2.min()
+    e_max = semi_axes.max()
+    for p in range(n):
+        a0 = semi_axes[0] * abs(points[p, 0])
+        a1 = semi_axes[1] * abs(points[p, 1])
+        a2 = semi_axes[2] * abs(points[p, 2])
+        lo = -e_min2
+        hi = e_max * np.sqrt(points[p, 0] ** 2 + points[p, 1] ** 2 + points[p, 2] ** 2)
+        probe = lo + 1e-15 * e_min2
+        q0, q1, q2 = a0 / (probe + e2[0]), a1 / (probe + e2[1]), a2 / (probe + e2[2])
+        if not q0 * q0 + q1 * q1 + q2 * q2 > 1.0:
+            out[p] = np.nan
+            continue
+        t = 0.5 * (lo + hi) if hi > 0.0 else 0.0
+        for _ in range(steps):
+            q0, q1, q2 = a0 / (t + e2[0]), a1 / (t + e2[1]), a2 / (t + e2[2])
+            f = q0 * q0 + q1 * q1 + q2 * q2 - 1.0
+            if f > 0.0:
+                lo = t
+            else:
+                hi = t
+            slope = -2.0 * (q0 * q0 / (t + e2[0]) + q1 * q1 / (t + e2[1])
+                            + q2 * q2 / (t + e2[2]))
+            step = t - f / slope
+            if not (lo < step < hi):
+                step = 0.5 * (lo + hi)
+            if abs(step - t) <= 1e-15 * (abs(t) + e_min2):
+                t = step
+                break
+            t = step
+        y0, y1, y2 = abs(points[p, 0]), abs(points[p, 1]), abs(points[p, 2])
+        d0 = y0 * t / (t + e2[0])
+        d1 = y1 * t / (t + e2[1])
+        d2 = y2 * t / (t + e2[2])
+        d = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        out[p] = d if t >= 0.0 else -d
+    return out

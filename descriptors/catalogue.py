@@ -23,10 +23,12 @@ Conventions shared by every entry
 * ``R_c`` radius of the exact minimum bounding sphere (MiniballCpp);
   ``r_ins`` radius of the largest inscribed sphere (shrinking-ball medial
   axis, exact-distance polish).
-* Reference surface: feature-preserving filtered normals integrated to
-  heights (see :mod:`shapematters.descriptors.surface`), smoothing length
-  ``ell = 0.1 d_eq`` by default; roughness is texture at wavelengths below
-  about ``2 pi ell``.
+* Roughness Sq and Sa are heights above the **least-squares sphere**
+  (:mod:`shapematters.descriptors.form`); roundness is Wadell's corner mean
+  on the outline in the plane of maximum projection
+  (:mod:`shapematters.descriptors.outline`).  Both have alternative
+  definitions, kept under their names in :data:`METHODS` (today's texture
+  Sq and 3-D crease roundness among them).
 """
 
 from __future__ import annotations
@@ -64,18 +66,20 @@ DESCRIPTORS: tuple[Descriptor, ...] = (
         axes="principal axes of inertia, I1 <= I2 <= I3", paper_label="Moment ratio"),
     Descriptor(
         "rms_roughness", "RMS roughness Sq", "mm",
-        "sqrt(sum_i m_i (h_i - hbar)^2 / sum_i m_i), h_i vertex height above the "
-        "feature-preserving reference surface, m_i vertex area",
-        "ISO 25178-2 (Sq); reference by bilateral-type normal filtering "
-        "(Zheng et al. 2011)",
-        sampling="every vertex, weighted by vertex area", paper_label="RMS roughness"),
+        "sqrt(sum_q w_q (h_q - hbar)^2 / sum_q w_q), h_q the signed distance of surface point q "
+        "from the reference (default: the least-squares sphere; see METHODS), w_q its area",
+        "ISO 25178-2 (Sq) about a least-squares reference form (ISO 12181-1)",
+        sampling="three interior points per face (exact for quadratics), faces split to "
+        "edges <= d_eq / 10", paper_label="RMS roughness"),
     Descriptor(
-        "roundness", "Wadell roundness (3-D)", "1",
-        "sum_c m_c / kappa1_c / (r_ins sum_c m_c) over corner vertices "
-        "(kappa1 > 1/r_ins); 1 without corners",
-        "Wadell (1932); 3-D form after Zhou et al. (2018)",
-        axes="principal curvature kappa1 on the reference surface",
-        sampling="every vertex of the reference surface, weighted by vertex area",
+        "roundness", "Wadell roundness", "1",
+        "(1/N) sum_i r_i / R_ins over the N corners of the outline (runs with radius of "
+        "curvature < R_ins, the largest inscribed circle's radius; r_i the smallest radius), "
+        "curvature smoothed over sigma = 0.3 D_o; 1 without corners (default; see METHODS)",
+        "Wadell (1932); outline in the plane of maximum projection (Sneed & Folk 1958), "
+        "Gaussian curvature scale space (Mokhtarian & Mackworth 1992)",
+        axes="projection along S of the minimum-volume OBB (the L-I plane)",
+        sampling="1024 equally spaced directions about the projected centroid",
         paper_label="Roundness R"),
     Descriptor(
         "concavity_depth", "depth of concavity", "mm",
@@ -143,9 +147,13 @@ DESCRIPTORS: tuple[Descriptor, ...] = (
         sampling="3 000 area-uniform surface samples, fixed seed"),
     Descriptor(
         "mean_roughness_sa", "mean absolute roughness Sa", "mm",
-        "sum_i m_i |h_i - hbar| / sum_i m_i (same heights as Sq)", "ISO 25178-2 (Sa)",
-        sampling="every vertex, weighted by vertex area"),
+        "sum_q w_q |h_q - hbar| / sum_q w_q (the heights of Sq, same reference)",
+        "ISO 25178-2 (Sa)", sampling="as rms_roughness"),
 )
+
+#: Bumped whenever a default definition changes what a descriptor measures; the
+#: descriptor table's sidecar records it, so a stale table is recomputed.
+DEFINITIONS_VERSION = "2"
 
 #: The seven descriptors the paper retains after its correlation screen, in its order.
 RETAINED: tuple[str, ...] = tuple(d.key for d in DESCRIPTORS[:7])
@@ -161,6 +169,53 @@ UNITS: dict[str, str] = {d.key: d.unit for d in DESCRIPTORS}
 LENGTH_KEYS: tuple[str, ...] = tuple(d.key for d in DESCRIPTORS if d.unit == "mm")
 INVERSE_LENGTH_KEYS: tuple[str, ...] = tuple(d.key for d in DESCRIPTORS if d.unit == "mm^-1")
 
+#: Descriptors with more than one definition: key -> {method: (definition, reference)},
+#: the default first.  ``compute(roughness=..., roundness=...)`` picks one; the
+#: defaults are the definitions whose magnitudes are the paper's (docs/decisions.md,
+#: "Roughness and roundness"); ``benchmarks/table1_definitions.py`` scores every
+#: definition against the paper's Table 1.
+METHODS: dict[str, dict[str, tuple[str, str]]] = {
+    "rms_roughness": {
+        "sphere": (
+            "heights: distance from the least-squares sphere of the surface (centre and radius "
+            "minimising the area-weighted squared radial residuals), so form (elongation, "
+            "flatness) counts with relief; a sphere scores 0; the D20 x H10 disk 1.58 mm, "
+            "the paper's magnitude (1.32 +- 0.41 mm)",
+            "ISO 25178-2 (Sq) on the form-removed surface; least-squares reference feature as "
+            "ISO 12181-1"),
+        "ellipsoid": (
+            "heights: signed distance from the equivalent (Legendre) ellipsoid, the ellipsoid "
+            "with the body's centroid and second moments (semi-axes sqrt(5 lambda_k / V)); "
+            "mean removed; a sphere or an ellipsoid scores 0",
+            "ISO 25178-2 on the form-removed surface; Eberly (2013) for the closest points"),
+        "texture": (
+            "heights: vertex offsets from a feature-preserving smoothed surface (normals "
+            "diffused over ell = 0.1 d_eq, not across creases > 45 degrees, integrated to "
+            "heights); texture below ~2 pi ell only; a prism (the disk) scores 0",
+            "ISO 25178-2 (Sq); bilateral-type normal filtering (Zheng et al. 2011)"),
+    },
+    "roundness": {
+        "outline": (
+            "Wadell's mean over corners of r_i / R_ins on the outline in the plane of maximum "
+            "projection, its curvature smoothed by a Gaussian of sigma = 0.3 D_o along the arc "
+            "(D_o the diameter of the outline's area): a corner is a maximal run with radius "
+            "of curvature < R_ins, r_i its smallest radius, R_ins the largest inscribed "
+            "circle; 1 without corners (a sphere, the disk seen face-on).  At this scale only corners "
+            "sharp against the whole outline count: the paper's 0.97 +- 0.03 (0.87-1.00)",
+            "Wadell (1932); maximum projection (Sneed & Folk 1958); curvature scale space "
+            "(Mokhtarian & Mackworth 1992)"),
+        "outline_chart": (
+            "the same at sigma = 0.05 D_o, the scale of chart and image practice (comparable "
+            "to the LOESS span 0.07 of Zheng & Hryciw 2015)",
+            "Wadell (1932); Krumbein (1941); Zheng & Hryciw (2015)"),
+        "crease": (
+            "3-D: sum_c m_c / kappa1_c / (r_ins sum_c m_c) over the vertices of the texture "
+            "reference surface with kappa1 > 1/r_ins, convex creases > 45 degrees counting "
+            "radius 0 (a disk's rim scores 0); 1 without corners",
+            "Wadell (1932); 3-D form after Zhou et al. (2018)"),
+    },
+}
+
 if len(DESCRIPTORS) != 21 or len(BY_KEY) != 21:  # pragma: no cover - catalogue invariant
     raise RuntimeError("the descriptor catalogue must hold 21 distinct keys")
 
@@ -172,4 +227,14 @@ def describe() -> str:
     for d in DESCRIPTORS:
         lines.append(f"| `{d.key}` | {d.name} | {d.unit} | {d.formula} | {d.axes} | "
                      f"{d.sampling} | {d.reference} |")
+    return "\n".join(lines)
+
+
+def describe_methods() -> str:
+    """The alternative definitions as a Markdown table (default first)."""
+    lines = ["| descriptor | method | definition | reference |", "|---|---|---|---|"]
+    for key, methods in METHODS.items():
+        for k, (name, (definition, reference)) in enumerate(methods.items()):
+            label = f"`{name}`" + (" (default)" if k == 0 else "")
+            lines.append(f"| `{key}` | {label} | {definition} | {reference} |")
     return "\n".join(lines)

@@ -12,24 +12,27 @@ from __future__ import annotations
 
 import numpy as np
 
-from shapematters.descriptors import geometry, surface
-from shapematters.descriptors.catalogue import DESCRIPTORS
+from shapematters.descriptors import form, geometry, outline, surface
+from shapematters.descriptors.catalogue import DESCRIPTORS, METHODS
 from shapematters.descriptors.meshio import load_mesh
 from shapematters.errors import InputError
 
 ANGULARITY_SAMPLINGS = ("vertices", "uniform")
-#: smoothing length of the roughness reference, as a fraction of d_eq
+#: smoothing length of the texture reference surface, as a fraction of d_eq
 ROUGHNESS_SCALE = 0.1
 #: correlation-dimension radii, as fractions of d_eq, and sample count
 FRACTAL_RADII = (0.08, 0.32)
 FRACTAL_SAMPLES = 3000
 #: the uniform angularity quadrature uses faces no longer than d_eq / this
 REFINE_EDGE_DIVISOR = 40.0
+#: the default definition of each descriptor that has several (see ``METHODS``)
+DEFAULT_METHODS = {key: next(iter(methods)) for key, methods in METHODS.items()}
 
 
 def compute(mesh, units: str = "mm", angularity_sampling: str = "vertices",
             roughness_scale: float = ROUGHNESS_SCALE, repair: bool = False,
-            seed: int = 0) -> dict[str, float]:
+            seed: int = 0, roughness: str | None = None, roundness: str | None = None
+            ) -> dict[str, float]:
     """The 21 shape descriptors of a closed mesh, as ``{key: float}``.
 
     Parameters
@@ -44,11 +47,18 @@ def compute(mesh, units: str = "mm", angularity_sampling: str = "vertices",
         paper's STL evaluation; faceting raises AI, the D20 x H10 32-gon disk
         gives about 0.18) or uniform in solid angle (about 0.10 for the disk).
     roughness_scale : float
-        Smoothing length of the roughness reference surface over ``d_eq``.
+        Smoothing length of the texture reference surface over ``d_eq``
+        (used by ``roughness="texture"`` and ``roundness="crease"``).
     repair : bool
         Try trimesh's repairs before validating (see ``load_mesh``).
     seed : int
         Seed of the surface samples (inscribed sphere, fractal dimension).
+    roughness : {"sphere", "ellipsoid", "texture"}, optional
+        Reference surface of Sq and Sa: the least-squares sphere (default), the
+        equivalent ellipsoid or the feature-preserving smoothed surface
+        (:data:`~shapematters.descriptors.catalogue.METHODS`).
+    roundness : {"outline", "outline_chart", "crease"}, optional
+        Definition of Wadell roundness (default ``"outline"``; see ``METHODS``).
 
     Returns
     -------
@@ -56,18 +66,38 @@ def compute(mesh, units: str = "mm", angularity_sampling: str = "vertices",
         Keys and order of :data:`~shapematters.descriptors.DESCRIPTORS`; units
         there (mm, mm^-1 or dimensionless).
     """
+    methods = check_methods(roughness=roughness, roundness=roundness)
     if angularity_sampling not in ANGULARITY_SAMPLINGS:
         raise InputError(f"unknown angularity sampling {angularity_sampling!r}; use one of "
                          f"{', '.join(ANGULARITY_SAMPLINGS)}")
     if not roughness_scale > 0:
         raise InputError(f"roughness_scale must be positive, got {roughness_scale}")
     validated = load_mesh(mesh, units=units, repair=repair)
-    return compute_validated(validated, angularity_sampling, roughness_scale, seed)
+    return compute_validated(validated, angularity_sampling, roughness_scale, seed,
+                             roughness=methods["rms_roughness"],
+                             roundness=methods["roundness"])
+
+
+def check_methods(roughness: str | None = None, roundness: str | None = None
+                  ) -> dict[str, str]:
+    """``{descriptor key: method}`` with the defaults filled in; an unknown
+    method is an :class:`~shapematters.errors.InputError` naming the choices."""
+    chosen = {"rms_roughness": roughness, "roundness": roundness}
+    out = {}
+    for key, name in chosen.items():
+        name = DEFAULT_METHODS[key] if name is None else name
+        if name not in METHODS[key]:
+            option = "roughness" if key == "rms_roughness" else key
+            raise InputError(f"unknown {option} method {name!r}; use one of "
+                             f"{', '.join(METHODS[key])}")
+        out[key] = name
+    return out
 
 
 def compute_validated(mesh, angularity_sampling: str = "vertices",
-                      roughness_scale: float = ROUGHNESS_SCALE, seed: int = 0
-                      ) -> dict[str, float]:
+                      roughness_scale: float = ROUGHNESS_SCALE, seed: int = 0,
+                      roughness: str = DEFAULT_METHODS["rms_roughness"],
+                      roundness: str = DEFAULT_METHODS["roundness"]) -> dict[str, float]:
     """:func:`compute` on a mesh already validated and in mm (no checks)."""
     from scipy.spatial import ConvexHull
 
@@ -85,14 +115,28 @@ def compute_validated(mesh, angularity_sampling: str = "vertices",
     _, circum_radius = geometry.minimum_bounding_sphere(verts[hull.vertices])
     _, inscribed_radius = geometry.maximum_inscribed_sphere(mesh, seed=seed, frame=box.axes)
 
-    texture = surface.roughness(mesh, roughness_scale * d_eq)
+    texture = None
+    if roughness == "texture" or roundness == "crease":
+        texture = surface.roughness(mesh, roughness_scale * d_eq)
+    if roughness == "texture":
+        heights = texture
+    else:
+        # the quadrature needs faces small against the specimen (a coarse
+        # prism's caps are single fans); splitting them leaves the surface as is
+        heights = form.form_roughness(*_refine(verts, faces, d_eq / form.FORM_EDGE_DIVISOR),
+                                      moments, reference=roughness)
+    if roundness == "crease":
+        roundness_value = surface.wadell_roundness(texture["reference_vertices"], faces,
+                                                   inscribed_radius)
+    else:
+        scale = outline.CHART_SCALE if roundness == "outline_chart" else outline.ROUNDNESS_SCALE
+        roundness_value = outline.projection_roundness(mesh, moments["centroid"], box.axes,
+                                                       scale=scale)
     # The solid-angle quadrature needs faces small against the specimen: coarse
     # meshes (a 32-gon disk has 10 mm triangles) are split, without moving the
     # surface, to edges of at most d_eq / 40.
-    max_edge = d_eq / REFINE_EDGE_DIVISOR
-    roundness = surface.wadell_roundness(texture["reference_vertices"], faces, inscribed_radius)
     if angularity_sampling == "uniform":
-        ai_verts, ai_faces = _refine(verts, faces, max_edge)
+        ai_verts, ai_faces = _refine(verts, faces, d_eq / REFINE_EDGE_DIVISOR)
     else:
         ai_verts, ai_faces = verts, faces
 
@@ -101,8 +145,8 @@ def compute_validated(mesh, angularity_sampling: str = "vertices",
         "sa_v": area / volume,
         "zingg_c_a": short / long_,
         "moment_ratio": i3 / i1,
-        "rms_roughness": texture["sq"],
-        "roundness": roundness,
+        "rms_roughness": heights["sq"],
+        "roundness": roundness_value,
         "concavity_depth": concavity_depth(verts, faces, hull),
         "angularity_index": angularity_index(ai_verts, ai_faces, moments, angularity_sampling),
         "wadell_sphericity": np.pi ** (1 / 3) * (6 * volume) ** (2 / 3) / area,
@@ -118,7 +162,7 @@ def compute_validated(mesh, angularity_sampling: str = "vertices",
         "moment_ratio_i2_i1": i2 / i1,
         "orientation_anisotropy": orientation_anisotropy(mesh),
         "fractal_dimension": correlation_dimension(verts, faces, d_eq, seed),
-        "mean_roughness_sa": texture["sa"],
+        "mean_roughness_sa": heights["sa"],
     }
     return {d.key: float(out[d.key]) for d in DESCRIPTORS}
 
@@ -173,14 +217,6 @@ def concavity_depth(vertices: np.ndarray, faces: np.ndarray, hull) -> float:
     return max(depth, 0.0)
 
 
-def equivalent_ellipsoid(moments: dict) -> tuple[np.ndarray, np.ndarray]:
-    """Semi-axes (mm) and axes (rows) of the ellipsoid with the body's second
-    moments: a solid ellipsoid has ``int r r^T dV = V/5 diag(a^2, b^2, c^2)``,
-    so ``a_k = sqrt(5 lambda_k / V)`` (the Legendre ellipsoid)."""
-    lam, vec = np.linalg.eigh(moments["covariance"])
-    return np.sqrt(5.0 * np.clip(lam, 0, None) / moments["volume"]), vec.T
-
-
 def angularity_index(vertices: np.ndarray, faces: np.ndarray, moments: dict,
                      sampling: str = "vertices") -> float:
     """Masad radius-method angularity: mean |R(u) - R_E(u)| / R_E(u).
@@ -193,7 +229,7 @@ def angularity_index(vertices: np.ndarray, faces: np.ndarray, moments: dict,
     surface that is not star-shaped the signed solid angles count every
     crossing of a ray, back faces negatively.
     """
-    semi, axes = equivalent_ellipsoid(moments)
+    semi, axes = form.equivalent_ellipsoid(moments)
     rel = vertices - moments["centroid"]
 
     def relative_deviation(points):

@@ -119,3 +119,27 @@ def rock_like(radius: float = 10.0, subdivisions: int = 3, seed: int = 7):
     stretch = np.array([1.0, 0.8, 0.6])
     return trimesh.Trimesh(v * stretch * (radius * (1.0 + field))[:, None], unit.faces,
                            process=False)
+
+
+def rounded_cube(edge: float = 20.0, radius: float = 4.0, divisions: int = 5):
+    """Cube of side ``edge`` with every edge and corner rounded to ``radius``
+    (the Minkowski sum of a cube of side ``edge - 2 radius`` and a ball).
+
+    Built from a subdivided cube: each vertex ``v`` moves to
+    ``q + radius (v - q) / |v - q|``, ``q`` its nearest point of the inner
+    cube, so every vertex lies exactly on the rounded surface.  Flat faces
+    keep principal curvatures 0, the edges are quarter cylinders and the
+    corners sphere octants, both of curvature ``1 / radius``; the largest
+    inscribed sphere has radius ``edge / 2``.
+    """
+    import trimesh
+
+    if not 0.0 < radius <= edge / 2.0:
+        raise ValueError("the rounding radius must lie in (0, edge / 2]")
+    mesh = box((edge, edge, edge), divisions)
+    v = np.asarray(mesh.vertices, dtype=float)
+    inner = edge / 2.0 - radius
+    q = np.clip(v, -inner, inner)
+    offset = v - q
+    length = np.linalg.norm(offset, axis=1, keepdims=True)
+    return trimesh.Trimesh(q + radius * offset / length, np.asarray(mesh.faces), process=False)

@@ -2,9 +2,10 @@
 
 The CSV is a plain one-header table (``pd.read_csv(out, index_col="specimen")``)
 in mm units; the sidecar ``<out>.units.json`` holds each column's unit and
-name, the input unit, the angularity sampling, the repairs done and each input
-file's SHA-256.  Every file is read and validated before anything is computed,
-so one bad mesh stops the run and nothing is written (unless ``skip_bad``).
+name, the input unit, the angularity sampling, the definitions of roughness and
+roundness used, the repairs done and each input file's SHA-256.  Every file is
+read and validated before anything is computed, so one bad mesh stops the run
+and nothing is written (unless ``skip_bad``).
 """
 
 from __future__ import annotations
@@ -21,13 +22,21 @@ from shapematters.errors import InputError, MeshError
 
 def descriptor_table(files: Sequence[str | Path], units: str = "mm", repair: bool = False,
                      keep_largest_body: bool = False, sampling: str = "vertices",
-                     skip_bad: bool = False) -> tuple[pd.DataFrame, dict]:
-    """(table indexed by specimen = file stem, sidecar dict) for the given mesh files."""
+                     skip_bad: bool = False, roughness: str | None = None,
+                     roundness: str | None = None) -> tuple[pd.DataFrame, dict]:
+    """(table indexed by specimen = file stem, sidecar dict) for the given mesh files.
+
+    ``roughness`` and ``roundness`` pick a definition of Sq/Sa and of Wadell
+    roundness (:data:`~shapematters.descriptors.catalogue.METHODS`; None: the
+    defaults); the sidecar records which.
+    """
     from shapematters.descriptors import DESCRIPTORS, load_mesh
-    from shapematters.descriptors.shape import compute_validated
+    from shapematters.descriptors.catalogue import DEFINITIONS_VERSION, METHODS
+    from shapematters.descriptors.shape import check_methods, compute_validated
     from shapematters.io import sha256_file
     from shapematters.progress import progress
 
+    methods = check_methods(roughness=roughness, roundness=roundness)
     stems: dict[str, Path] = {}
     for path in map(Path, files):
         if path.stem in stems and stems[path.stem] != path:
@@ -56,16 +65,20 @@ def descriptor_table(files: Sequence[str | Path], units: str = "mm", repair: boo
         if repairs:
             print(f"shapematters: repaired {stems[stem].name}: {'; '.join(repairs)}",
                   file=sys.stderr)
-        rows[stem] = compute_validated(mesh, angularity_sampling=sampling)
+        rows[stem] = compute_validated(mesh, angularity_sampling=sampling,
+                                       roughness=methods["rms_roughness"],
+                                       roundness=methods["roundness"])
         provenance[stem] = {"file": str(stems[stem]), "sha256": sha256_file(stems[stem]),
                             "faces": int(len(mesh.faces)), "repairs": repairs}
     keys = [d.key for d in DESCRIPTORS]
     table = pd.DataFrame.from_dict(rows, orient="index")[keys]
     table.index.name = "specimen"
-    sidecar = {"index": "specimen (file stem)",
+    sidecar = {"index": "specimen (file stem)", "definitions_version": DEFINITIONS_VERSION,
                "units": {d.key: d.unit for d in DESCRIPTORS},
                "names": {d.key: d.name for d in DESCRIPTORS},
                "input_units": units, "angularity_sampling": sampling,
+               "methods": {key: {"method": name, "definition": METHODS[key][name][0]}
+                           for key, name in methods.items()},
                "specimens": provenance, "skipped": skipped}
     return table, sidecar
 

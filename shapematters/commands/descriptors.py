@@ -28,6 +28,8 @@ example:
 
 
 def register(subparsers):
+    from shapematters.descriptors.catalogue import METHODS
+
     parser = subparsers.add_parser(
         "descriptors", help=HELP, description=DESCRIPTION,
         formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -46,6 +48,12 @@ def register(subparsers):
     parser.add_argument("--sampling", default="vertices", choices=("vertices", "uniform"),
                         help="directions of the Masad angularity index: mesh vertices "
                              "(default, as the paper) or uniform in solid angle")
+    parser.add_argument("--roughness", default=None, choices=list(METHODS["rms_roughness"]),
+                        help="reference surface of Sq and Sa (default: "
+                             f"{next(iter(METHODS['rms_roughness']))}; see the README)")
+    parser.add_argument("--roundness", default=None, choices=list(METHODS["roundness"]),
+                        help="definition of Wadell roundness (default: "
+                             f"{next(iter(METHODS['roundness']))}; see the README)")
     parser.add_argument("--skip-bad", action="store_true",
                         help="leave out meshes that fail validation (named on stderr) "
                              "instead of stopping")
@@ -63,7 +71,8 @@ def run(args) -> int:
     check_output_file(args.out)
     table, skipped = write_descriptor_table(
         args.files, args.out, units=args.units, repair=args.repair,
-        keep_largest_body=args.keep_largest, sampling=args.sampling, skip_bad=args.skip_bad)
+        keep_largest_body=args.keep_largest, sampling=args.sampling, skip_bad=args.skip_bad,
+        roughness=args.roughness, roundness=args.roundness)
     note = f" ({len(skipped)} skipped: {', '.join(skipped)})" if skipped else ""
     print(f"wrote {len(table)} specimen(s) x {table.shape[1]} descriptors to {args.out}{note}")
     return 0

@@ -62,15 +62,19 @@ def register(subparsers) -> argparse.ArgumentParser:
 
 
 def descriptors_up_to_date(csv_path: Path, stls: list[Path]) -> bool:
-    """True when ``csv_path`` was computed from exactly these STL files (by SHA-256)."""
+    """True when ``csv_path`` was computed from exactly these STL files (by SHA-256)
+    with today's descriptor definitions (``catalogue.DEFINITIONS_VERSION``)."""
+    from shapematters.descriptors.catalogue import DEFINITIONS_VERSION
     from shapematters.io import sha256_file
 
     sidecar = csv_path.with_name(csv_path.name + ".units.json")
     if not (csv_path.exists() and sidecar.exists()):
         return False
-    recorded = json.loads(sidecar.read_text()).get("specimens", {})
+    recorded = json.loads(sidecar.read_text())
+    if recorded.get("definitions_version") != DEFINITIONS_VERSION:
+        return False
     current = {p.stem: sha256_file(p) for p in stls}
-    return {k: v.get("sha256") for k, v in recorded.items()} == current
+    return {k: v.get("sha256") for k, v in recorded.get("specimens", {}).items()} == current
 
 
 def run(args) -> int:

@@ -64,13 +64,20 @@ def test_compute_returns_21_finite_floats(disk_values):
 
 def test_disk_matches_the_papers_analytic_values(disk_values):
     """Continuous cylinder: SA/V = 2/H + 4/D = 0.400 mm^-1, I3/I1 = 1.5, OBB c/a = 0.5,
-    concavity 0, Sq 0.  A 32-gon prism is within 0.3 % of the first three."""
+    concavity 0; Sq about its least-squares sphere 1.58 mm, about its Legendre
+    spheroid 0.8546 mm (by quadrature, see test_form_roughness); roundness 1
+    (seen face-on, a circle).  A 32-gon prism is
+    within 0.3 % of these (0.6 % for c/a); its texture Sq is 0 (a prism)."""
     assert disk_values["sa_v"] == pytest.approx(2 / H + 4 / D, rel=3e-3)
     assert disk_values["moment_ratio"] == pytest.approx(1.5, rel=3e-3)
     assert disk_values["zingg_c_a"] == pytest.approx(0.5, rel=6e-3)
     assert disk_values["concavity_depth"] == pytest.approx(0.0, abs=1e-9)
-    assert disk_values["rms_roughness"] == pytest.approx(0.0, abs=1e-3)  # mm
-    assert disk_values["mean_roughness_sa"] == pytest.approx(0.0, abs=1e-3)
+    assert compute(shapes.disk(D, H, sections=32), roughness="ellipsoid")[
+        "rms_roughness"] == pytest.approx(0.8546, rel=3e-3)  # mm
+    assert disk_values["roundness"] == pytest.approx(1.0, abs=0.01)
+    texture = compute(shapes.disk(D, H, sections=32), roughness="texture")
+    assert texture["rms_roughness"] == pytest.approx(0.0, abs=1e-3)  # mm
+    assert texture["mean_roughness_sa"] == pytest.approx(0.0, abs=1e-3)
 
 
 def test_disk_matches_the_exact_32_gon_prism(disk_values):
@@ -93,9 +100,11 @@ def test_disk_matches_the_exact_32_gon_prism(disk_values):
     assert disk_values["inscribed_sphericity"] == pytest.approx(expected, rel=2e-3)
 
 
-def test_disk_rim_is_a_sharp_corner(disk_values):
-    """A sharp rim has corner radius 0: Wadell roundness 0 at any resolution."""
-    assert disk_values["roundness"] == pytest.approx(0.0, abs=1e-12)
+def test_disk_rim_is_a_sharp_corner():
+    """A sharp rim has corner radius 0: 3-D crease roundness 0 at any resolution."""
+    for sections in (32, 128):
+        assert compute(shapes.disk(D, H, sections=sections), roundness="crease")[
+            "roundness"] == pytest.approx(0.0, abs=1e-12)
 
 
 def test_disk_angularity_vertex_sampling_against_the_inertia_ellipsoid(disk32, disk_values):
@@ -143,7 +152,7 @@ def test_sphere(sphere_values):
     assert v["concavity_depth"] == pytest.approx(0.0, abs=1e-9)
     assert v["rms_roughness"] < 0.01  # mm, 0.1 % of R: faceting only
     assert v["angularity_index"] < 0.005
-    assert v["roundness"] > 0.95  # no corner sharper than the inscribed sphere
+    assert v["roundness"] == pytest.approx(1.0, abs=0.01)  # its shadow is a circle
     assert v["orientation_anisotropy"] < 1e-3
     assert v["fractal_dimension"] == pytest.approx(2.0, abs=0.02)  # sampling noise
 
@@ -162,8 +171,25 @@ def test_cube(cube_values):
     assert v["circumscribed_sphericity"] == pytest.approx(d_eq / (a * math.sqrt(3)), rel=1e-6)
     assert v["inscribed_sphericity"] == pytest.approx(3 ** -0.25, rel=1e-3)
     assert v["concavity_depth"] == pytest.approx(0.0, abs=1e-9)
-    assert v["rms_roughness"] == pytest.approx(0.0, abs=1e-9)
-    assert v["roundness"] == pytest.approx(0.0, abs=1e-12)  # sharp edges
+    # about its least-squares (and equivalent) sphere, Sq is the SD of |x| over the
+    # faces: by symmetry one face, |x| = sqrt((a/2)^2 + u^2 + w^2), Gauss-Legendre
+    x, w = np.polynomial.legendre.leggauss(80)
+    uu, ww = np.meshgrid(x * a / 2, x * a / 2)
+    weight, dist = np.outer(w, w), np.sqrt((a / 2) ** 2 + uu**2 + ww**2)
+    mean = np.sum(weight * dist) / weight.sum()
+    sd = math.sqrt(np.sum(weight * (dist - mean) ** 2) / weight.sum())
+    # the three-point rule is exact for quadratics; |x| on a face is not: 2e-6 at 8 x 8 cells
+    assert v["rms_roughness"] == pytest.approx(sd, rel=1e-5)
+    # seen along an axis, the shadow is a square: each corner turns by pi/2 in one
+    # point, smoothed to a Gaussian of peak (pi/2) / (sigma sqrt(2 pi)), so
+    # Wadell's corner ratio is sqrt(2 pi) (2 / pi) sigma / (a/2), sigma = 0.05 D_o
+    sigma = 0.05 * 2 * math.sqrt(a * a / math.pi)
+    corners = compute(shapes.cube(a, divisions=3), roundness="outline_chart")
+    assert corners["roundness"] == pytest.approx(
+        math.sqrt(2 * math.pi) * 2 / math.pi * sigma / (a / 2), rel=1e-3)
+    todays = compute(shapes.cube(a, divisions=3), roughness="texture", roundness="crease")
+    assert todays["rms_roughness"] == pytest.approx(0.0, abs=1e-9)
+    assert todays["roundness"] == pytest.approx(0.0, abs=1e-12)  # sharp edges
     assert v["orientation_anisotropy"] == pytest.approx(0.0, abs=1e-9)
     # uniform-direction AI of a cube is 0.111 (REFERENCE 3); vertex AI depends on the mesh
     assert compute(shapes.cube(20.0, divisions=1), angularity_sampling="uniform")[
@@ -185,7 +211,8 @@ def test_box(box_values):
     circum = 0.5 * math.sqrt(a * a + b * b + c * c)
     assert v["inscribed_sphericity"] == pytest.approx(math.sqrt((c / 2) / circum), rel=1e-3)
     assert v["concavity_depth"] == pytest.approx(0.0, abs=1e-9)
-    assert v["rms_roughness"] == pytest.approx(0.0, abs=1e-9)
+    texture = compute(shapes.box((a, b, c), divisions=3), roughness="texture")
+    assert texture["rms_roughness"] == pytest.approx(0.0, abs=1e-9)
 
 
 def _ellipsoid_roundness(a, b, c, n=600):
@@ -208,9 +235,11 @@ def _ellipsoid_roundness(a, b, c, n=600):
 
 def test_ellipsoid(ellipsoid_values):
     """Semi-axes 10, 7, 5: I3/I1 = (a^2+b^2)/(b^2+c^2), OBB c/a = c/a, its own
-    inertia ellipsoid (AI ~ 0), roundness by quadrature (0.753).  The mesh is
-    an icosphere image (5120 faces): moments within 0.2 %; roundness within
-    3 %, because the reference surface is slightly rounder than the ellipsoid."""
+    inertia ellipsoid (AI ~ 0, form Sq ~ 0), 3-D crease roundness by quadrature
+    (0.753).  The mesh is an icosphere image (5120 faces): moments within
+    0.2 %; crease roundness within 3 %, because the texture reference surface
+    is slightly rounder than the ellipsoid.  (The outline roundness has its own
+    test in test_outline_roundness.)"""
     v, (a, b, c) = ellipsoid_values, (10.0, 7.0, 5.0)
     assert v["moment_ratio"] == pytest.approx((a * a + b * b) / (b * b + c * c), rel=2e-3)
     assert v["moment_ratio_i2_i1"] == pytest.approx((a * a + c * c) / (b * b + c * c), rel=2e-3)
@@ -218,9 +247,13 @@ def test_ellipsoid(ellipsoid_values):
     assert v["zingg_i_l"] == pytest.approx(b / a, rel=5e-3)
     assert v["angularity_index"] < 0.005
     assert v["concavity_depth"] == pytest.approx(0.0, abs=1e-9)
-    assert v["rms_roughness"] < 0.01 * c  # form partly seen as texture at ell = 0.1 d_eq
+    assert compute(shapes.ellipsoid((a, b, c), subdivisions=4), roughness="ellipsoid")[
+        "rms_roughness"] < 5e-3  # about its own ellipsoid: the chords' sagitta only
     assert v["inscribed_sphericity"] == pytest.approx(math.sqrt(c / a), rel=2e-3)
-    assert v["roundness"] == pytest.approx(_ellipsoid_roundness(a, b, c), rel=3e-2)
+    todays = compute(shapes.ellipsoid((a, b, c), subdivisions=4), roughness="texture",
+                     roundness="crease")
+    assert todays["rms_roughness"] < 0.01 * c  # form partly seen as texture at ell = 0.1 d_eq
+    assert todays["roundness"] == pytest.approx(_ellipsoid_roundness(a, b, c), rel=3e-2)
 
 
 def test_l_prism_concavity_depth():

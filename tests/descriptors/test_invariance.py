@@ -99,3 +99,23 @@ def test_uniform_angularity_is_invariant_too(rock):
     moved.vertices = rock.vertices @ _quaternion_matrix((0.3, -0.5, 0.2, 0.7)).T + 12.0
     after = compute(moved, angularity_sampling="uniform")["angularity_index"]
     assert after == pytest.approx(before, rel=REL)
+
+
+@pytest.mark.parametrize("methods", [{"roughness": "texture", "roundness": "crease"},
+                                     {"roughness": "ellipsoid", "roundness": "outline_chart"}],
+                         ids=["todays", "ellipsoid-chart"])
+def test_the_other_definitions_are_invariant_too(rock, methods):
+    """Today's texture Sq and crease roundness, the ellipsoid Sq and the
+    chart-scale outline roundness: a rigid motion changes nothing, a scaling by 3
+    multiplies Sq by 3."""
+    before = compute(rock, **methods)
+    moved = rock.copy()
+    moved.vertices = rock.vertices @ _quaternion_matrix((0.3, -0.5, 0.2, 0.7)).T + 12.0
+    after = compute(moved, **methods)
+    scaled = rock.copy()
+    scaled.vertices = rock.vertices * 3.0
+    tripled = compute(scaled, **methods)
+    for key in ("rms_roughness", "mean_roughness_sa", "roundness"):
+        assert after[key] == pytest.approx(before[key], rel=REL, abs=ABS), key
+    assert tripled["rms_roughness"] == pytest.approx(3.0 * before["rms_roughness"], rel=1e-7)
+    assert tripled["roundness"] == pytest.approx(before["roundness"], rel=1e-7)
