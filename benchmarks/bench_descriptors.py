@@ -1,19 +1,22 @@
 """Benchmark: specimen library generation and shape descriptors.
 
-Times, against the targets of issue 2:
+Times, against the targets of issues 2 and 12:
 
 (a) generating the default library (18 rocks + disk) from scratch;
-(b) computing all 21 descriptors for its 19 specimens;
+(b) computing all 21 descriptors (default definitions) for its 19 specimens;
     target: (a) + (b) under 60 s on 2 cores;
 (c) the descriptors of one 100k-face "scan" (a rock generated at 98 304
     faces); target under 10 s.
 
 Each time is also reported as a ratio to a reference measured in the same run
 on the same meshes (trimesh's own area + volume + convex hull, the floor any
-descriptor code pays), so the report does not depend on the machine's speed.
+descriptor code pays), so the report does not depend on the machine's speed;
+the load average at the start and end says how busy the shared machine was
+(a time taken under load is an upper bound).
 
 Run as a script (``python benchmarks/bench_descriptors.py``, or ``nox -s bench``);
-``main()`` returns the numbers as a dict.
+results go to ``benchmarks/results/bench_descriptors.json``; ``main()`` returns
+them as a dict.
 """
 
 from __future__ import annotations
@@ -29,6 +32,7 @@ from _machine import cpu_model  # benchmarks/ is on sys.path when a script runs
 
 TARGET_LIBRARY_S = 60.0
 TARGET_SCAN_S = 10.0
+RESULTS = Path(__file__).parent / "results"
 
 
 def _reference_seconds(meshes) -> float:
@@ -40,12 +44,18 @@ def _reference_seconds(meshes) -> float:
     return time.perf_counter() - start
 
 
+def _load() -> list[float]:
+    return [round(x, 2) for x in os.getloadavg()]
+
+
 def main() -> dict:
     import trimesh
 
     from shapematters.descriptors import compute, generator, library
 
-    machine = {"cpu": cpu_model(), "cores": os.cpu_count(), "python": platform.python_version()}
+    machine = {"cpu": cpu_model(), "cores": os.cpu_count(), "python": platform.python_version(),
+               "load_average_at_start": _load()}
+    compute(library.reference_disk())  # compile the Numba kernels outside the timings
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "specimens"
         start = time.perf_counter()
@@ -68,7 +78,8 @@ def main() -> dict:
     scan_reference_s = _reference_seconds([scan])
 
     library_s = generate_s + descriptors_s
-    result = {
+    machine["load_average_at_end"] = _load()
+    return {
         "machine": machine,
         "library": {
             "specimens": len(meshes),
@@ -89,11 +100,14 @@ def main() -> dict:
             "descriptors_over_reference": round(scan_s / scan_reference_s, 1),
         },
     }
-    return result
 
 
 if __name__ == "__main__":
+    from shapematters.io import write_text_atomic
+
     report = main()
+    RESULTS.mkdir(exist_ok=True)
+    write_text_atomic(RESULTS / "bench_descriptors.json", json.dumps(report, indent=2) + "\n")
     print(json.dumps(report, indent=2))
     lib, scan = report["library"], report["scan"]
     print(f"library: generate {lib['generate_s']} s + descriptors {lib['descriptors_s']} s "
@@ -101,4 +115,4 @@ if __name__ == "__main__":
           f"{'met' if lib['meets_target'] else 'MISSED'}); "
           f"scan {scan['faces']} faces: {scan['descriptors_s']} s (target {scan['target_s']} s, "
           f"{'met' if scan['meets_target'] else 'MISSED'}) on {report['machine']['cpu']}, "
-          f"{report['machine']['cores']} cores")
+          f"{report['machine']['cores']} cores, load {report['machine']['load_average_at_start']}")

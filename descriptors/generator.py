@@ -42,29 +42,40 @@ is convex, hence star-shaped about its centre, rays stay rays under the linear
 stretch, and a surface moved along rays with positive radii stays star-shaped,
 so it cannot fold over or cross itself however deep the scoops or high the
 ridges.  Only the umbrella smoothing moves vertices off their rays, slightly.
-Every output is still checked (:func:`check_rock`): finite, closed
-(watertight), consistently wound, one body, positive volume, no degenerate
-faces, no fold, and no two triangles crossing (an exact R-tree and
-segment-triangle test, :func:`count_self_intersections`).
+Every output is still checked (:func:`~shapematters.descriptors.meshcheck.check_rock`):
+finite, closed (watertight), consistently wound, one body, positive volume, no
+degenerate faces, no fold, and no two triangles crossing (an exact R-tree and
+segment-triangle test,
+:func:`~shapematters.descriptors.meshcheck.count_self_intersections`).
 :func:`generate_valid_rock` rejects anything that fails and redraws with a
 derived seed, recording every rejected draw and its reason.
 
-Presets (:data:`PRESETS`) are frozen dataclasses of parameter *ranges* that a
-library's design samples (:class:`RockPreset`).  ``default``, ``river_rock``
-and ``asteroid`` follow the Blender presets of those names (deform/rough
-5.0/2.5, 3.0/2.0 and 7.5/3.0: ordered alike in relief and roughness);
-``shard`` makes elongated angular chips; ``paper`` is the library's designed
-experiment, whose ranges make an 18-rock design span the descriptor ranges of
-the paper's Table 1.
+Presets, the parameter *ranges* a library's design samples, live in
+:mod:`shapematters.descriptors.presets` (re-exported here: ``PRESETS``,
+``get_preset``, ``RockPreset``, ``DESIGN_FACTORS``).
 """
 
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
+from shapematters.descriptors.meshcheck import (  # noqa: F401 - part of this module's API
+    MAX_DIHEDRAL_TURN_DEG,
+    check_rock,
+    count_self_intersections,
+)
+from shapematters.descriptors.presets import (  # noqa: F401 - part of this module's API
+    DESIGN_FACTORS,
+    GEOMETRIC_FACTORS,
+    PRESETS,
+    SQUARED_FACTORS,
+    RockPreset,
+    axis_ratios,
+    get_preset,
+)
 from shapematters.errors import CalculationFailed, InputError
 
 #: Bumped whenever a change to this module changes the generated vertices.
@@ -85,10 +96,6 @@ CAGE_ANGULAR_JITTER = 3.0
 #: Percentile of the Worley F1 distance at which the relief saturates (see
 #: :func:`worley_relief`): keeps the highest ridges from rising into horns.
 WORLEY_CLIP_PERCENTILE = 85.0
-
-#: Largest accepted turn between the normals of two adjacent faces (degrees);
-#: a larger one is a fold or a knife edge no DEM packing could resolve.
-MAX_DIHEDRAL_TURN_DEG = 150.0
 
 #: A scoop sinks a vertex by at most this fraction of its distance from the
 #: centre, times that distance over the largest (see :func:`scoop_sink`).
@@ -214,236 +221,6 @@ class RockParams:
         return dataclasses.asdict(self)
 
 
-#: Factors a preset varies over the library's design, in the order of the
-#: design's columns: the first has two levels, the other seven three (the
-#: L18 orthogonal array, see :func:`shapematters.descriptors.library.design`).
-DESIGN_FACTORS = (
-    "skew",
-    "moment_ratio",
-    "flatness",
-    "worley_relief",
-    "cage_jitter",
-    "scoop_depth_mm",
-    "flat_subdivisions",
-    "fbm_relief",
-)
-
-#: Design factors mapped through ``u^2`` (see :class:`RockPreset`).
-SQUARED_FACTORS = ("worley_relief", "scoop_depth_mm", "fbm_relief")
-#: Design factors mapped geometrically (log-uniform; see :class:`RockPreset`).
-GEOMETRIC_FACTORS = ("moment_ratio",)
-
-
-def axis_ratios(moment_ratio: float, flatness: float,
-                c_bounds: tuple[float, float]) -> tuple[float, float]:
-    """Semi-axis ratios ``(b, c)`` (of ``a = 1``) with a given ``I3/I1`` and flatness.
-
-    For a solid ellipsoid (and for any body, of its inertia-equivalent
-    ellipsoid) ``I3/I1 = (1 + b^2) / (b^2 + c^2)`` with ``1 >= b >= c``.  For a
-    target ``T = I3/I1`` that allows ``c`` in ``[sqrt(2/T - 1), 1/sqrt(2T - 1)]``
-    (``b = 1`` at the lower end, ``b = c`` at the upper), intersected with
-    ``c_bounds = (c_min, c_max)``; ``flatness`` in [0, 1] picks ``c`` from the
-    upper (thickest) end to the lower, and then
-    ``b = sqrt((1 - T c^2) / (T - 1))``.
-    """
-    c_min, c_max = c_bounds
-    t = float(moment_ratio)
-    if t <= 1.0:
-        raise InputError(f"I3/I1 must exceed 1, got {t}")
-    upper = min(c_max, 1.0 / np.sqrt(2.0 * t - 1.0))
-    lower = max(c_min, np.sqrt(max(0.0, 2.0 / t - 1.0)))
-    if lower > upper:
-        raise InputError(
-            f"no axis ratios with I3/I1 = {t:.3g} and c in [{c_min}, {c_max}]; widen the "
-            "preset's axis_ratio_c_bounds or narrow its moment_ratio range"
-        )
-    c = upper + flatness * (lower - upper)
-    b = float(np.sqrt(np.clip((1.0 - t * c * c) / (t - 1.0), c * c, 1.0)))
-    return b, float(c)
-
-
-@dataclass(frozen=True)
-class RockPreset:
-    """A family of rocks: ranges from which each rock's :class:`RockParams` is drawn.
-
-    A library takes a space-filling design over :data:`DESIGN_FACTORS` (see
-    :func:`shapematters.descriptors.library.design`) and maps each rock's design
-    coordinate ``u`` in [0, 1] of a factor onto the factor's range ``(at u = 0,
-    at u = 1)``: linearly, except the amplitudes in :data:`SQUARED_FACTORS`,
-    which go as ``u^2`` so that a third of the rocks sit in the lowest ninth of
-    the range (smooth rocks as common as rough ones, as with the log-spaced
-    levels of a designed experiment), and the ratio in
-    :data:`GEOMETRIC_FACTORS`, log-uniform.  Integer ranges map onto
-    equal-width bins.  Ranges run from the compact, smooth end to the
-    irregular end, so the design's all-low run is the smoothest compact rock.
-
-    Proportions are designed in the paper's own terms: ``moment_ratio`` is the
-    target I3/I1 and ``flatness`` places the short axis within what that target
-    allows (:func:`axis_ratios`, bounded by ``axis_ratio_c_bounds``); since
-    :func:`proportion_stretch` stretches every rock to its designed ratios at
-    the end, I3/I1 comes out exactly and Zingg c/a close to ``axis_ratio_c``.
-    ``worley_cells``, ``scoop_count`` and ``scoop_radius_mm`` are not design
-    factors: each rock draws them uniformly from their ranges.
-    """
-
-    name: str
-    description: str
-    skew: tuple[float, float] = (0.0, 0.2)
-    moment_ratio: tuple[float, float] = (1.3, 2.2)
-    flatness: tuple[float, float] = (0.2, 0.8)
-    cage_jitter: tuple[float, float] = (0.08, 0.16)
-    worley_relief: tuple[float, float] = (0.15, 0.35)
-    scoop_depth_mm: tuple[float, float] = (0.0, 4.0)
-    fbm_relief: tuple[float, float] = (0.015, 0.035)
-    flat_subdivisions: tuple[int, int] = (0, 1)
-    axis_ratio_c_bounds: tuple[float, float] = (0.45, 0.8)
-    worley_cells: tuple[int, int] = (10, 18)
-    scoop_count: tuple[int, int] = (1, 2)
-    scoop_radius_mm: tuple[float, float] = (4.0, 6.0)
-    #: Parameters every rock of the preset shares (RockParams field -> value).
-    fixed: dict = field(default_factory=dict)
-
-    def params_at(self, u, rng: np.random.Generator) -> RockParams:
-        """:class:`RockParams` at design point ``u`` (one value in [0, 1] per factor).
-
-        ``rng`` draws the non-design parameters (Worley cells, scoop count and
-        radius).
-        """
-        u = np.asarray(u, dtype=float)
-        if u.shape != (len(DESIGN_FACTORS),) or not np.all((u >= 0) & (u <= 1)):
-            raise InputError(f"a design point needs {len(DESIGN_FACTORS)} coordinates in [0, 1]")
-        values = {}
-        for name, ui in zip(DESIGN_FACTORS, u, strict=True):
-            bounds = getattr(self, name)
-            if name in SQUARED_FACTORS:
-                values[name] = _on_range(bounds, ui**2)
-            elif name in GEOMETRIC_FACTORS:
-                values[name] = float(bounds[0] * (bounds[1] / bounds[0]) ** ui)
-            else:
-                values[name] = _on_range(bounds, ui)
-        values["worley_cells"] = _on_range(self.worley_cells, rng.random())
-        values["scoop_count"] = _on_range(self.scoop_count, rng.random())
-        values["scoop_radius_mm"] = _on_range(self.scoop_radius_mm, rng.random())
-        b, c = axis_ratios(values.pop("moment_ratio"), values.pop("flatness"),
-                           self.axis_ratio_c_bounds)
-        return RockParams(axis_ratio_b=b, axis_ratio_c=c, **{**values, **self.fixed})
-
-    def to_dict(self) -> dict:
-        return dataclasses.asdict(self)
-
-
-def _on_range(bounds, u: float):
-    """Map ``u`` in [0, 1] onto ``bounds = (at 0, at 1)``: linear, or equal bins for ints."""
-    start, end = bounds
-    if isinstance(start, int) and isinstance(end, int):
-        step = 1 if end >= start else -1
-        bins = abs(end - start) + 1
-        return int(start + step * min(bins - 1, int(np.floor(u * bins))))
-    return float(start + u * (end - start))
-
-
-PRESETS: dict[str, RockPreset] = {
-    preset.name: preset
-    for preset in (
-        RockPreset(
-            name="paper",
-            description="the library's designed experiment: spans the descriptor ranges of "
-            "the paper's Table 1 (compact to rod- and disc-like, smooth to deeply pitted)",
-            skew=(0.0, 0.25),
-            moment_ratio=(1.22, 3.54),
-            flatness=(0.0, 1.0),
-            cage_jitter=(0.02, 0.3),
-            worley_relief=(0.0, 0.5),
-            scoop_depth_mm=(0.0, 13.0),
-            fbm_relief=(0.002, 0.07),
-            flat_subdivisions=(0, 2),
-            axis_ratio_c_bounds=(0.40, 0.80),
-            worley_cells=(6, 20),
-            scoop_count=(1, 3),
-            scoop_radius_mm=(3.5, 5.0),
-        ),
-        RockPreset(
-            name="default",
-            description="like Blender's Default rock (deform 5, rough 2.5): moderately "
-            "ridged and pitted, moderately rough",
-            skew=(0.0, 0.2),
-            moment_ratio=(1.3, 2.2),
-            flatness=(0.0, 0.8),
-            cage_jitter=(0.05, 0.15),
-            worley_relief=(0.1, 0.3),
-            scoop_depth_mm=(0.0, 6.0),
-            fbm_relief=(0.01, 0.03),
-            flat_subdivisions=(0, 1),
-            axis_ratio_c_bounds=(0.45, 0.8),
-            worley_cells=(8, 16),
-            scoop_count=(1, 2),
-            scoop_radius_mm=(4.0, 6.0),
-        ),
-        RockPreset(
-            name="river_rock",
-            description="like Blender's River Rock (deform 3, rough 2): rounded, smooth, "
-            "shallow dimples",
-            skew=(0.0, 0.1),
-            moment_ratio=(1.25, 1.8),
-            flatness=(0.0, 1.0),
-            cage_jitter=(0.02, 0.08),
-            worley_relief=(0.0, 0.08),
-            scoop_depth_mm=(0.0, 1.5),
-            fbm_relief=(0.002, 0.01),
-            flat_subdivisions=(0, 0),
-            axis_ratio_c_bounds=(0.45, 0.8),
-            worley_cells=(8, 14),
-            scoop_count=(1, 2),
-            scoop_radius_mm=(6.0, 9.0),
-            fixed={"smoothing_iterations": 6},
-        ),
-        RockPreset(
-            name="asteroid",
-            description="like Blender's Asteroid (deform 7.5, rough 3): compact, deeply "
-            "cratered, rough",
-            skew=(0.0, 0.2),
-            moment_ratio=(1.25, 1.8),
-            flatness=(0.0, 0.6),
-            cage_jitter=(0.1, 0.2),
-            worley_relief=(0.25, 0.5),
-            scoop_depth_mm=(4.0, 12.0),
-            fbm_relief=(0.025, 0.045),
-            flat_subdivisions=(0, 1),
-            axis_ratio_c_bounds=(0.55, 0.85),
-            worley_cells=(8, 16),
-            scoop_count=(2, 4),
-            scoop_radius_mm=(3.5, 6.0),
-        ),
-        RockPreset(
-            name="shard",
-            description="elongated, flattened, angular chips (drill cuttings of a brittle "
-            "rock)",
-            skew=(0.1, 0.3),
-            moment_ratio=(1.8, 3.6),
-            flatness=(0.3, 1.0),
-            cage_jitter=(0.1, 0.2),
-            worley_relief=(0.1, 0.35),
-            scoop_depth_mm=(0.0, 4.0),
-            fbm_relief=(0.01, 0.03),
-            flat_subdivisions=(1, 2),
-            axis_ratio_c_bounds=(0.35, 0.6),
-            worley_cells=(8, 16),
-            scoop_count=(1, 2),
-            scoop_radius_mm=(4.0, 6.0),
-        ),
-    )
-}
-
-
-def get_preset(name: str) -> RockPreset:
-    try:
-        return PRESETS[name]
-    except KeyError:
-        raise InputError(
-            f"unknown preset {name!r}; choose one of {', '.join(sorted(PRESETS))}"
-        ) from None
-
-
 # --------------------------------------------------------------------------- #
 # Building blocks
 # --------------------------------------------------------------------------- #
@@ -541,16 +318,6 @@ def sample_surface_points(vertices, faces, count: int, rng: np.random.Generator,
     r1[flip], r2[flip] = 1.0 - r1[flip], 1.0 - r2[flip]
     t = tri[chosen]
     return t[:, 0] + r1[:, None] * (t[:, 1] - t[:, 0]) + r2[:, None] * (t[:, 2] - t[:, 0])
-
-
-def vertex_normals(vertices, faces) -> np.ndarray:
-    """Area-weighted unit vertex normals (sum of the unnormalised face normals)."""
-    tri = vertices[faces]
-    face_normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    normals = np.zeros_like(vertices)
-    for k in range(3):
-        np.add.at(normals, faces[:, k], face_normal)
-    return normals / np.linalg.norm(normals, axis=1, keepdims=True)
 
 
 def worley_relief(vertices, faces, params: RockParams, rng: np.random.Generator) -> np.ndarray:
@@ -670,97 +437,8 @@ def laplacian_smooth(vertices, faces, iterations: int, factor: float) -> np.ndar
 
 
 # --------------------------------------------------------------------------- #
-# Checks and the generator
+# The generator
 # --------------------------------------------------------------------------- #
-
-
-def _segments_cross_triangles(p0, p1, a, b, c, eps: float = 1e-9) -> np.ndarray:
-    """Whether segment ``p0 p1`` crosses triangle ``a b c`` strictly inside both (row-wise).
-
-    Moller & Trumbore (1997) ray-triangle test restricted to the open segment
-    and the open triangle; touching at a shared vertex does not count.
-    """
-    direction = p1 - p0
-    e1, e2 = b - a, c - a
-    pvec = np.cross(direction, e2)
-    det = np.einsum("ij,ij->i", e1, pvec)
-    ok = np.abs(det) > 1e-14
-    inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
-    tvec = p0 - a
-    u = np.einsum("ij,ij->i", tvec, pvec) * inv
-    qvec = np.cross(tvec, e1)
-    v = np.einsum("ij,ij->i", direction, qvec) * inv
-    t = np.einsum("ij,ij->i", e2, qvec) * inv
-    return ok & (u > eps) & (v > eps) & (u + v < 1 - eps) & (t > eps) & (t < 1 - eps)
-
-
-def count_self_intersections(vertices: np.ndarray, faces: np.ndarray) -> int:
-    """Number of pairs of non-adjacent triangles that cross each other.
-
-    Exact for generic (non-coplanar) configurations: candidate pairs are the
-    triangles whose axis-aligned bounding boxes overlap (an R-tree bulk query,
-    so no crossing pair is missed), and each pair is tested edge-against-
-    triangle both ways (two triangles cross iff an edge of one crosses the
-    other).  Pairs sharing an edge are adjacent and skipped; pairs sharing one
-    vertex are tested, the shared vertex's edges being excluded by the
-    open-segment rule.
-    """
-    import rtree
-
-    tri = vertices[faces]
-    lower, upper = tri.min(axis=1), tri.max(axis=1)
-    props = rtree.index.Property()
-    props.dimension = 3
-    index = rtree.index.Index((np.arange(len(tri)), lower, upper), properties=props)
-    ids, counts = index.intersection_v(lower, upper)
-    ids, counts = ids.astype(np.int64), counts.astype(np.int64)
-    first = np.repeat(np.arange(len(tri)), counts)
-    keep = first < ids
-    pairs = np.column_stack([first[keep], ids[keep]])
-    if len(pairs) == 0:
-        return 0
-    fa, fb = faces[pairs[:, 0]], faces[pairs[:, 1]]
-    shared = (fa[:, :, None] == fb[:, None, :]).sum(axis=(1, 2))
-    pairs = pairs[shared < 2]
-    hit = np.zeros(len(pairs), dtype=bool)
-    for one, other in ((0, 1), (1, 0)):
-        ta, tb = tri[pairs[:, one]], tri[pairs[:, other]]
-        for i, j in ((0, 1), (1, 2), (2, 0)):
-            hit |= _segments_cross_triangles(ta[:, i], ta[:, j], tb[:, 0], tb[:, 1], tb[:, 2])
-    return int(hit.sum())
-
-
-def check_rock(mesh) -> str | None:
-    """Why ``mesh`` is not an acceptable specimen, or ``None`` if it is.
-
-    Checks, in order: finite coordinates; closed (watertight: every edge
-    shared by exactly two faces); consistently wound; a single body; positive
-    volume (outward normals); no degenerate (near-zero-area) faces; no fold
-    (two adjacent faces turned back onto each other, dihedral turn > 150
-    degrees); no two triangles crossing (:func:`count_self_intersections`).
-    """
-    if len(mesh.faces) == 0:
-        return "no faces"
-    if not np.all(np.isfinite(mesh.vertices)):
-        return "non-finite vertex coordinates"
-    if not mesh.is_watertight:
-        return "not watertight (open edges or edges shared by more than two faces)"
-    if not mesh.is_winding_consistent:
-        return "inconsistent winding"
-    if mesh.body_count != 1:
-        return f"{mesh.body_count} bodies instead of one"
-    if not mesh.volume > 0:
-        return f"non-positive volume {mesh.volume:.6g} mm^3 (faces wound inward)"
-    area = mesh.area_faces
-    if area.min() <= 1e-10 * area.mean():
-        return "degenerate (zero-area) faces"
-    fold = np.degrees(mesh.face_adjacency_angles.max())
-    if fold > MAX_DIHEDRAL_TURN_DEG:
-        return f"folded surface (adjacent faces turn by {fold:.0f} degrees)"
-    crossings = count_self_intersections(mesh.vertices, mesh.faces)
-    if crossings:
-        return f"self-intersecting surface ({crossings} crossing triangle pairs)"
-    return None
 
 
 def generate_rock(params: RockParams, seed: int):

@@ -46,7 +46,21 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from shapematters.descriptors import generator
-from shapematters.errors import InputError, MeshError
+from shapematters.descriptors.design import (  # noqa: F401 - part of this module's API
+    DESIGN_ANCHORS,
+    L18,
+    SMOOTH_ROCK,
+    design,
+)
+from shapematters.descriptors.poses import (  # noqa: F401 - part of this module's API
+    POSE_CRITERION,
+    TARGET_RADIUS_MM,
+    normalise,
+    rest,
+    stable_poses,
+)
+from shapematters.descriptors.table1 import PAPER_TABLE1
+from shapematters.errors import InputError
 from shapematters.io import atomic_path, sha256_file, write_text_atomic
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -62,8 +76,6 @@ LIBRARY_SEED = 7
 LIBRARY_SIZE = 18
 #: Preset of the default library.
 LIBRARY_PRESET = "paper"
-#: Minimum-bounding-sphere radius of every irregular rock after normalisation (mm).
-TARGET_RADIUS_MM = 10.0
 
 #: Reference Brazilian disk (mm) and the sides of its polygonal cross-section.
 DISK_DIAMETER_MM = 20.0
@@ -73,143 +85,14 @@ DISK_SIDES = 128
 MANIFEST_NAME = "manifest.json"
 MANIFEST_SCHEMA = "shapematters.specimen-library/1"
 
-POSE_CRITERION = (
-    "highest quasi-static probability (trimesh.poses.compute_stable_poses: the rock "
-    "dropped in a uniformly random orientation onto a horizontal plane, convex-hull "
-    "toppling graph from the centre of mass, uniform density)"
-)
 DISK_POSE_CRITERION = (
     "Brazilian reference: stands on its rim, axis horizontal along x, platens touch "
     "the flats at z = 0 and z = D"
 )
 
-#: The paper's Table 1 ranges (n = 19), as printed: descriptor key -> (min, max, unit).
-PAPER_RANGES = {
-    "sa_v": (0.36, 0.70, "mm^-1"),
-    "zingg_c_a": (0.41, 0.75, "-"),
-    "moment_ratio": (1.22, 3.54, "-"),
-    "rms_roughness": (0.00, 1.91, "mm"),
-    "roundness": (0.87, 1.00, "-"),
-    "concavity_depth": (0.00, 5.83, "mm"),
-    "angularity_index": (0.02, 0.19, "-"),
-}
-
-#: The Taguchi L18 (2^1 x 3^7) orthogonal array, levels counted from 0: every
-#: pair of three-level columns shows each of the 9 level pairs exactly twice,
-#: and the two-level column with any other shows each of its 6 pairs 3 times.
-L18 = np.array([
-    [0, 0, 0, 0, 0, 0, 0, 0],
-    [0, 0, 1, 1, 1, 1, 1, 1],
-    [0, 0, 2, 2, 2, 2, 2, 2],
-    [0, 1, 0, 0, 1, 1, 2, 2],
-    [0, 1, 1, 1, 2, 2, 0, 0],
-    [0, 1, 2, 2, 0, 0, 1, 1],
-    [0, 2, 0, 1, 0, 2, 1, 2],
-    [0, 2, 1, 2, 1, 0, 2, 0],
-    [0, 2, 2, 0, 2, 1, 0, 1],
-    [1, 0, 0, 2, 2, 1, 1, 0],
-    [1, 0, 1, 0, 0, 2, 2, 1],
-    [1, 0, 2, 1, 1, 0, 0, 2],
-    [1, 1, 0, 1, 2, 0, 2, 1],
-    [1, 1, 1, 2, 0, 1, 0, 2],
-    [1, 1, 2, 0, 1, 2, 1, 0],
-    [1, 2, 0, 2, 1, 2, 0, 1],
-    [1, 2, 1, 0, 2, 0, 1, 2],
-    [1, 2, 2, 1, 0, 1, 2, 0],
-])
-
-
-# --------------------------------------------------------------------------- #
-# Design
-# --------------------------------------------------------------------------- #
-
-
-#: Anchored runs of the L18 design: ``{row: {factor: sub-level}}``, sub-level
-#: 0 the lowest of the row's level and -1 the highest (see :func:`design`).
-#: Row 0 (every factor at level 0) is the smoothest rock, compact (I3/I1 at
-#: its second-lowest value), as the paper's rock_011.  Row 10 (levels
-#: 1 0 1 0 0 2 2 1) is the most compact rock, thick everywhere (low relief and
-#: cage jitter), nearly smooth and scooped as deep as the range allows: the
-#: deepest concavity, which cannot exceed the distance from the rock's centre
-#: to its convex hull.
-DESIGN_ANCHORS = {
-    0: {**{factor: 0 for factor in generator.DESIGN_FACTORS}, "moment_ratio": 1},
-    10: {"moment_ratio": 0, "flatness": 0, "worley_relief": 1, "cage_jitter": 1,
-         "scoop_depth_mm": -1, "fbm_relief": 0},
-}
-
-
-def design(n: int, seed: int, candidates: int = 2000) -> tuple[np.ndarray, str]:
-    """Design points of ``n`` rocks over :data:`~generator.DESIGN_FACTORS`: ``(u, method)``.
-
-    ``u`` is ``(n, 8)`` in [0, 1]: in every column the ``n`` equally spaced
-    levels ``0, 1/(n-1), ..., 1``, so each factor's range is covered end to end
-    (a lattice Latin hypercube; ``u = 0.5`` when ``n = 1``).
-
-    When ``n`` is a multiple of 18 each candidate is an **orthogonal-array-based
-    Latin hypercube** (Tang 1993): ``n / 18`` stacked copies of the L18 array
-    (columns in the order of ``DESIGN_FACTORS``), and within each column the
-    ``m`` runs at a level get a random permutation of that level's ``m``
-    sub-levels, so every pair of three-level factors still meets in all 9
-    combinations of thirds (compact *and* deeply pitted rocks exist, rods with
-    every roughness).  The runs in :data:`DESIGN_ANCHORS` (first copy) get
-    fixed sub-levels, so the library always holds the smoothest compact rock
-    and the most deeply scooped one of its ranges.  Otherwise a candidate is a
-    random Latin hypercube.
-
-    Of ``candidates`` candidates the **maximin** one (largest smallest distance
-    between two design points; Johnson, Moore & Ylvisaker 1990) in the plane of
-    the two proportion factors ``moment_ratio`` and ``flatness`` is kept (ties:
-    maximin in all eight), which pushes rocks into that plane's corners, the
-    extremes of the paper's ranges of I3/I1 and c/a.  Rows are then shuffled
-    so that rock numbers carry no order.  Everything is drawn from
-    ``numpy.random.default_rng(seed)``.
-    """
-    from scipy.spatial.distance import pdist
-
-    if n < 1:
-        raise InputError(f"a library needs at least one rock, got n = {n}")
-    k = len(generator.DESIGN_FACTORS)
-    if n == 1:
-        return np.full((1, k), 0.5), "single rock at the centre of every range"
-    rng = np.random.default_rng(seed)
-    orthogonal = n % len(L18) == 0
-    shape = [generator.DESIGN_FACTORS.index(f) for f in ("moment_ratio", "flatness")]
-    best, best_distance = None, (-np.inf, -np.inf)
-    for _ in range(candidates):
-        if orthogonal:
-            strata = _orthogonal_strata(n, rng)
-        else:
-            strata = np.argsort(rng.random((n, k)), axis=0)
-        u = strata / (n - 1.0)
-        distance = (pdist(u[:, shape]).min(), pdist(u).min())
-        if distance > best_distance:
-            best, best_distance = u, distance
-    method = (f"orthogonal-array Latin hypercube (L18 x {n // len(L18)}, anchored)"
-              if orthogonal else "Latin hypercube")
-    return best[rng.permutation(n)], f"{method}, lattice levels, maximin of {candidates}"
-
-
-def _orthogonal_strata(n: int, rng: np.random.Generator) -> np.ndarray:
-    """Sub-level index (0..n-1) of every run and factor for one OA-LHS candidate."""
-    levels = np.tile(L18, (n // len(L18), 1))
-    strata = np.empty_like(levels)
-    for j, factor in enumerate(generator.DESIGN_FACTORS):
-        n_levels = levels[:, j].max() + 1
-        per_level = n // n_levels
-        for level in range(n_levels):
-            rows = np.flatnonzero(levels[:, j] == level)
-            order = rng.permutation(per_level)
-            for row, fixed in DESIGN_ANCHORS.items():
-                if factor in fixed and levels[row, j] == level:
-                    # Swap so that the anchored run gets the fixed sub-level.
-                    where = int(np.flatnonzero(rows == row)[0])
-                    target = fixed[factor] % per_level
-                    other = int(np.flatnonzero(order == target)[0])
-                    order[[where, other]] = order[[other, where]]
-            strata[rows, j] = level * per_level + order
-    return strata
-
+#: The paper's Table 1 ranges (n = 19), as printed: descriptor key -> (min, max, unit)
+#: (from :data:`~shapematters.descriptors.table1.PAPER_TABLE1`).
+PAPER_RANGES = {key: (row.low, row.high, row.unit) for key, row in PAPER_TABLE1.items()}
 
 def rock_seed(library_seed: int, index: int) -> int:
     """Seed of rock ``index`` (1-based) of a library; the design uses index 0."""
@@ -219,151 +102,6 @@ def rock_seed(library_seed: int, index: int) -> int:
 # --------------------------------------------------------------------------- #
 # Normalisation, pose, disk
 # --------------------------------------------------------------------------- #
-
-
-def normalise(mesh, radius_mm: float = TARGET_RADIUS_MM):
-    """Move the exact minimum bounding sphere to the origin and scale it to ``radius_mm``.
-
-    Returns ``(mesh, centre, scale)``: the new mesh ``(v - centre) * scale``,
-    the miniball centre in the input's coordinates (mm) and the factor.
-    """
-    from shapematters.descriptors.geometry import minimum_bounding_sphere
-
-    centre, radius = minimum_bounding_sphere(np.asarray(mesh.vertices))
-    scale = radius_mm / radius
-    out = mesh.copy()
-    out.vertices = (np.asarray(mesh.vertices) - centre) * scale
-    return out, centre, float(scale)
-
-
-def stable_poses(mesh, center_mass=None):
-    """Quasi-static resting poses on a plane: ``(transforms, probabilities)``, most probable first.
-
-    A vectorised equivalent of ``trimesh.poses.compute_stable_poses(mesh,
-    sigma=0)`` (Goldberg et al. 1999, "Part pose statistics: estimators and
-    experiments"; the tests compare the two), whose Python loop over hull
-    facets costs about a second per rock.  On the convex hull, face ``f`` is
-    hit first with probability ``Omega_f / 4 pi``, the solid angle it subtends
-    at the centre of mass (Van Oosterom & Strackee 1983); a face whose plane
-    does not contain the centre of mass's projection topples across the edge
-    whose wedge contains the projection; probabilities flow along these edges
-    to the stable faces.  Stable faces with normals equal to 3 decimals are
-    merged, as trimesh does.  Each transform rotates the face normal to -z
-    (trimesh's convention) and lifts the hull onto z = 0.
-    """
-    hull = mesh.convex_hull
-    com = np.asarray(mesh.center_mass if center_mass is None else center_mass, dtype=float)
-    tri = np.asarray(hull.triangles, dtype=float)
-    normals = np.asarray(hull.face_normals, dtype=float)
-    n_faces = len(tri)
-
-    # Solid angle of each face seen from the centre of mass.
-    a, b, c = (tri[:, k] - com for k in range(3))
-    la, lb, lc = (np.linalg.norm(x, axis=1) for x in (a, b, c))
-    triple = np.abs(np.einsum("ij,ij->i", a, np.cross(b, c)))
-    denominator = (la * lb * lc + np.einsum("ij,ij->i", a, b) * lc
-                   + np.einsum("ij,ij->i", a, c) * lb + np.einsum("ij,ij->i", b, c) * la)
-    probability = 2.0 * np.arctan2(triple, denominator) / (4.0 * np.pi)
-
-    # Projection of the centre of mass on each face plane, in barycentrics.
-    offset = np.einsum("ij,ij->i", normals, com - tri[:, 0])
-    projected = com - offset[:, None] * normals
-    e0, e1, ep = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0], projected - tri[:, 0]
-    d00, d01, d11 = (np.einsum("ij,ij->i", x, y) for x, y in ((e0, e0), (e0, e1), (e1, e1)))
-    d20, d21 = np.einsum("ij,ij->i", ep, e0), np.einsum("ij,ij->i", ep, e1)
-    det = d00 * d11 - d01 * d01
-    v = (d11 * d20 - d01 * d21) / det
-    w = (d00 * d21 - d01 * d20) / det
-    unstable = (v < 0) | (w < 0) | (1.0 - v - w < 0)
-
-    # Each unstable face topples to the first neighbour (in face-adjacency
-    # order, as trimesh) whose wedge contains the projection; trimesh falls
-    # back to the last neighbour when none does.
-    successor = np.arange(n_faces)
-    pairs = np.asarray(hull.face_adjacency)
-    edge_vertices = np.asarray(hull.vertices)[np.asarray(hull.face_adjacency_edges)]
-    both = np.concatenate([pairs, pairs[:, ::-1]])
-    edge_vertices = np.concatenate([edge_vertices, edge_vertices])
-    order = np.lexsort((np.concatenate([np.arange(len(pairs))] * 2), both[:, 0]))
-    both, edge_vertices = both[order], edge_vertices[order]
-    src_face, dst_face = both[:, 0], both[:, 1]
-    centroid = tri[src_face].mean(axis=1)
-    normal = normals[src_face]
-    v1, v2 = edge_vertices[:, 0].copy(), edge_vertices[:, 1].copy()
-    flip = np.einsum("ij,ij->i", np.cross(v1 - centroid, v2 - centroid), normal) < 0
-    v1[flip], v2[flip] = edge_vertices[flip, 1], edge_vertices[flip, 0]
-    point = projected[src_face]
-
-    def orient(pa, pb, pc, pd):
-        return np.einsum("ij,ij->i", pa - pd, np.cross(pb - pd, pc - pd))
-
-    inside = ((orient(centroid, v1, v1 + normal, point) >= 0)
-              & (orient(centroid, v2 + normal, v2, point) >= 0))
-    first = np.full(n_faces, -1)
-    last = np.full(n_faces, -1)
-    # rows are grouped by source face in adjacency order: the first inside
-    # row per face, else the last row.
-    rows_inside = np.flatnonzero(inside)
-    _, first_idx = np.unique(src_face[rows_inside], return_index=True)
-    first[src_face[rows_inside][first_idx]] = dst_face[rows_inside][first_idx]
-    _, last_idx = np.unique(src_face[::-1], return_index=True)
-    last[src_face[::-1][last_idx]] = dst_face[::-1][last_idx]
-    target = np.where(first >= 0, first, last)
-    successor[unstable] = target[unstable]
-
-    # Follow the toppling edges to their sinks by pointer doubling.
-    sink = successor.copy()
-    for _ in range(64):
-        nxt = sink[sink]
-        if np.array_equal(nxt, sink):
-            break
-        sink = nxt
-    stable_probability = np.bincount(sink, weights=probability, minlength=n_faces)
-
-    groups: dict = {}
-    for face in np.flatnonzero(stable_probability > 0.0):
-        key = tuple(np.around(normals[face], decimals=3))
-        if key in groups:
-            groups[key][1] += stable_probability[face]
-        else:
-            groups[key] = [normals[face], stable_probability[face]]
-    transforms, probabilities = [], []
-    hull_vertices = np.asarray(hull.vertices)
-    for normal_f, prob in groups.values():
-        z = -normal_f
-        x = np.array([-z[1], z[0], 0.0])
-        x = np.array([1.0, 0.0, 0.0]) if np.linalg.norm(x) == 0.0 else x / np.linalg.norm(x)
-        y = np.cross(z, x)
-        y /= np.linalg.norm(y)
-        tf = np.eye(4)
-        tf[:3, :3] = np.array([x, y, z])
-        tf[2, 3] = -(hull_vertices @ tf[:3, :3].T)[:, 2].min()
-        transforms.append(tf)
-        probabilities.append(prob)
-    order = np.argsort(-np.asarray(probabilities), kind="stable")
-    return np.asarray(transforms)[order], np.asarray(probabilities)[order]
-
-
-def rest(mesh):
-    """Most stable resting pose on z = 0: ``(mesh, transform, probability)``.
-
-    The pose with the highest quasi-static probability (:data:`POSE_CRITERION`,
-    :func:`stable_poses`), rotated so its support facet lies in z = 0, then
-    translated so the lowest vertex is exactly at z = 0 and the centre of mass
-    lies on the z axis.  ``transform`` (4 x 4) maps the input coordinates to the
-    resting ones.
-    """
-    transforms, probabilities = stable_poses(mesh)
-    if len(transforms) == 0:  # pragma: no cover - a closed body always has a pose
-        raise MeshError("no stable resting pose found; the mesh is not a closed solid")
-    transform = np.asarray(transforms[0], dtype=float).copy()
-    rested = mesh.copy()
-    rested.apply_transform(transform)
-    com = rested.center_mass
-    shift = np.array([-com[0], -com[1], -rested.vertices[:, 2].min()])
-    rested.apply_translation(shift)
-    transform[:3, 3] += shift
-    return rested, transform, float(probabilities[0])
 
 
 def reference_disk(diameter_mm: float = DISK_DIAMETER_MM, height_mm: float = DISK_HEIGHT_MM,

@@ -313,11 +313,11 @@ def test_design_is_a_lattice_hypercube_with_its_anchors():
     for column in u.T:
         assert np.allclose(np.sort(column), levels)
     factors = list(generator.DESIGN_FACTORS)
-    smooth = np.zeros(8)
-    smooth[factors.index("moment_ratio")] = 1 / 17
-    assert np.any(np.all(np.isclose(u, smooth), axis=1))
+    # the smoothest, most compact run is rock_011 (SMOOTH_ROCK), every factor lowest
+    assert library.SMOOTH_ROCK == 11
+    assert np.allclose(u[library.SMOOTH_ROCK - 1], 0.0)
     deep = u[:, factors.index("scoop_depth_mm")] == 1.0
-    assert u[deep, factors.index("moment_ratio")] == pytest.approx(0.0)
+    assert u[deep, factors.index("moment_ratio")] == pytest.approx(1 / 17)
     assert np.array_equal(u, library.design(18, seed=3, candidates=50)[0])
 
 
@@ -407,26 +407,46 @@ def test_cli_defaults_match_the_library():
 # --------------------------------------------------------------------------- #
 
 
-def test_default_library_spans_the_paper_ranges(tmp_path):
-    """The default library (seed 7): closed solids, and I3/I1, SA/V and
-    concavity depth cover the paper's Table 1 ranges (to its printed
-    precision; Zingg c/a and AI need the slower descriptors, see README)."""
+@pytest.fixture(scope="module")
+def default_library(tmp_path_factory):
+    """The default library (seed 7, preset paper) and its descriptor table."""
     import pandas as pd
 
-    from shapematters.descriptors import shape
+    from shapematters.descriptors import compute
 
-    manifest = library.build_library(tmp_path / "default", progress=False)
+    manifest = library.build_library(tmp_path_factory.mktemp("default") / "specimens",
+                                     progress=False)
+    table = pd.DataFrame({path.stem: compute(path) for path in manifest.paths()}).T
+    return manifest, table
+
+
+def test_default_library_is_closed_single_bodies(default_library):
+    manifest, _ = default_library
     assert len(manifest.specimens) == 19
-    rows = {}
     for path in manifest.paths():
         mesh = _load(path)
-        assert mesh.is_watertight and mesh.body_count == 1 and mesh.volume > 0
-        moments = np.sort(mesh.principal_inertia_components)
-        hull = ConvexHull(mesh.vertices)
-        rows[path.stem] = {
-            "sa_v": mesh.area / mesh.volume,
-            "moment_ratio": moments[2] / moments[0],
-            "concavity_depth": shape.concavity_depth(mesh.vertices, mesh.faces, hull),
-        }
-    ranges = library.library_ranges(pd.DataFrame(rows).T)
-    assert ranges["covers"].all(), ranges.to_string()
+        assert mesh.is_watertight and mesh.is_winding_consistent
+        assert mesh.body_count == 1 and mesh.volume > 0
+
+
+def test_default_library_reproduces_the_papers_table1(default_library):
+    """Each of the seven retained descriptors over the 19 specimens (the disk
+    included, as the paper's n = 19): mean within 0.5 paper SD of the paper's,
+    SD within a factor 1.5, range covering >= 80 % of the paper's range."""
+    from shapematters.descriptors import table1
+
+    comparison = table1.table1_against_paper(default_library[1])
+    assert comparison["agrees"].all(), comparison[
+        ["mean", "sd", "min", "max", "mean_offset_sd", "sd_ratio", "coverage"]].to_string()
+    assert set(library.library_ranges(default_library[1]).index) == set(table1.PAPER_TABLE1)
+
+
+def test_rock_011_is_the_smooth_convex_specimen(default_library):
+    """As the paper's rock_011 (SA/V 0.362, Rnd 1.000, AI 0.018): convex, the
+    least angular of the library, roundness within 0.05 of 1."""
+    table = default_library[1]
+    rock = table.loc["rock_011"]
+    assert rock["concavity_depth"] < 0.05 and rock["convexity"] > 0.999
+    rocks = table.drop(index="rock_019")
+    assert rock["angularity_index"] == rocks["angularity_index"].min()
+    assert rock["roundness"] > 0.95 and rock["sa_v"] < 0.4
