@@ -176,15 +176,20 @@ PRESETS: dict[str, RockPreset] = {
             skew=(0.0, 0.25),
             moment_ratio=(1.22, 3.54),
             flatness=(0.0, 1.0),
-            cage_jitter=(0.02, 0.3),
-            worley_relief=(0.0, 0.5),
+            cage_jitter=(0.02, 0.22),
+            worley_relief=(0.0, 0.35),
             scoop_depth_mm=(0.0, 13.0),
-            fbm_relief=(0.002, 0.07),
+            fbm_relief=(0.002, 0.05),
             flat_subdivisions=(0, 2),
             axis_ratio_c_bounds=(0.40, 0.80),
             worley_cells=(6, 20),
             scoop_count=(1, 3),
             scoop_radius_mm=(3.5, 5.0),
+            # I3/I1: a long right tail (paper 1.89 +- 0.51, 1.22-3.54): half the rocks
+            # in the lowest quarter of the range, the last one at its top; scoops
+            # linear in u (mean depth half the range, not a third)
+            curves={"moment_ratio": ((0.0, 0.0), (0.5, 0.25), (16 / 17, 0.5), (1.0, 1.0)),
+                    "scoop_depth_mm": 1.0},
         ),
         RockPreset(
             name="default",
