@@ -156,6 +156,13 @@ def _curve(spec, u: float) -> float:
     return float(np.interp(u, knots[:, 0], knots[:, 1]))
 
 
+def _quantile_knots(bounds, points) -> tuple[tuple[float, float], ...]:
+    """``(u, value)`` points of a quantile curve as the ``(u, fraction of bounds)``
+    knots :func:`_curve` takes."""
+    start, end = bounds
+    return tuple((float(u), (float(v) - start) / (end - start)) for u, v in points)
+
+
 def _on_range(bounds, u: float):
     """Map ``u`` in [0, 1] onto ``bounds = (at 0, at 1)``: linear, or equal bins for ints."""
     start, end = bounds
@@ -171,25 +178,31 @@ PRESETS: dict[str, RockPreset] = {
     for preset in (
         RockPreset(
             name="paper",
-            description="the library's designed experiment: spans the descriptor ranges of "
-            "the paper's Table 1 (compact to rod- and disc-like, smooth to deeply pitted)",
-            skew=(0.0, 0.25),
-            moment_ratio=(1.22, 3.54),
-            flatness=(0.0, 1.0),
-            cage_jitter=(0.02, 0.22),
+            description="the library's designed experiment: reproduces the mean, spread and "
+            "range of the paper's Table 1 (a near-sphere, compact to rod- and disc-like rocks, "
+            "smooth to deeply pitted)",
+            skew=(0.0, 0.35),
+            moment_ratio=(1.08, 3.54),
+            flatness=(0.15, 1.0),
+            cage_jitter=(0.02, 0.08),
             worley_relief=(0.0, 0.35),
             scoop_depth_mm=(0.0, 13.0),
-            fbm_relief=(0.002, 0.05),
-            flat_subdivisions=(0, 2),
-            axis_ratio_c_bounds=(0.40, 0.80),
+            fbm_relief=(0.002, 0.035),
+            flat_subdivisions=(0, 1),
+            axis_ratio_c_bounds=(0.40, 0.94),
             worley_cells=(6, 20),
             scoop_count=(1, 3),
             scoop_radius_mm=(3.5, 5.0),
-            # I3/I1: a long right tail (paper 1.89 +- 0.51, 1.22-3.54): half the rocks
-            # in the lowest quarter of the range, the last one at its top; scoops
-            # linear in u (mean depth half the range, not a third)
-            curves={"moment_ratio": ((0.0, 0.0), (0.5, 0.25), (16 / 17, 0.5), (1.0, 1.0)),
-                    "scoop_depth_mm": 1.0},
+            # I3/I1 on a designed quantile curve (paper 1.89 +- 0.51, 1.22-3.54, a long
+            # right tail): the design's lowest level (the smooth convex rock_011) a
+            # near-sphere at 1.08, so that Sq about the least-squares sphere reaches the
+            # paper's range from near 0; the next at 1.40, half the rocks below 1.80, the
+            # last but one at 2.38 and the last at the paper's 3.54.  Scoops linear in u
+            # (mean depth half the range).  Chosen on seed 7 against Table 1:
+            # benchmarks/results/table1_library.md.
+            curves={"moment_ratio": _quantile_knots((1.08, 3.54), (
+                (0.0, 1.08), (1 / 17, 1.40), (0.5, 1.80), (16 / 17, 2.38), (1.0, 3.54))),
+                "scoop_depth_mm": 1.0},
         ),
         RockPreset(
             name="default",

@@ -3,8 +3,9 @@
 The default library (seed 7, preset paper, 19 specimens) is built and described here; each
 range README prints is the library's minimum and maximum at README's three decimals, the disk
 column is rock_019's value, the paper column is ``library.PAPER_RANGES`` (the code's copy of
-the paper's Table 1), and the largest |r| among the seven and the screen's verdict are the
-ones README states.  Slow (the library and its 21 descriptors: about 40 s on an idle core).
+the paper's Table 1), and the largest |r| among the seven and the screen's verdict on the
+seven (all kept, or the one it drops) are the ones README states.  Slow (the library and its
+21 descriptors: about 40 s on an idle core).
 """
 
 from __future__ import annotations
@@ -59,6 +60,11 @@ def test_readme_library_table_is_the_default_library(described):
     text = " ".join(README.read_text(encoding="utf-8").split())
     stated = re.search(r"The largest \|r\| among the seven is (\d\.\d+)", text).group(1)
     assert f"{largest:.3f}" == stated
+    verdict = re.search(r"the \|r\| > 0\.85 screen of the seven (keeps all seven|drops `(\w+)`)",
+                        text)
+    assert verdict, "README states no verdict of the screen on the seven"
     result = screen(seven, 0.85)
-    assert result.retained == list(RETAINED) and result.dropped == []
-    assert result.max_retained_abs_r == pytest.approx(largest, rel=1e-12)
+    assert [d.key for d in result.dropped] == ([verdict.group(2)] if verdict.group(2) else [])
+    assert result.retained == [key for key in RETAINED if key != verdict.group(2)]
+    if not result.dropped:
+        assert result.max_retained_abs_r == pytest.approx(largest, rel=1e-12)
