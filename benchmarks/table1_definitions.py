@@ -61,11 +61,15 @@ def score(table):
     import pandas as pd
 
     from shapematters.descriptors import table1
+    from shapematters.descriptors.outline import ROUNDNESS_SCALE
 
     rows = []
+    # every variant is scored with the other descriptors at their defaults
+    defaults = table.assign(rms_roughness=table["rms_roughness[sphere]"],
+                            roundness=table[f"roundness[outline, sigma={ROUNDNESS_SCALE:g} D_o]"])
     for column in table.columns:
         key = column.split("[")[0]
-        frame = table.assign(**{key: table[column]})
+        frame = defaults.assign(**{key: table[column]})
         row = table1.table1_against_paper(frame).loc[key]
         rows.append({"variant": column, "mean": row["mean"], "sd": row["sd"],
                      "min": row["min"], "max": row["max"],
