@@ -200,8 +200,8 @@ METHODS: dict[str, dict[str, tuple[str, str]]] = {
             "projection, its curvature smoothed by a Gaussian of sigma = 0.3 D_o along the arc "
             "(D_o the diameter of the outline's area): a corner is a maximal run with radius "
             "of curvature < R_ins, r_i its smallest radius, R_ins the largest inscribed "
-            "circle; 1 without corners (a sphere, the disk seen face-on).  At this scale only corners "
-            "sharp against the whole outline count: the paper's 0.97 +- 0.03 (0.87-1.00)",
+            "circle; 1 without corners (a sphere, the disk seen face-on).  At this scale only "
+            "corners sharp against the whole outline count: the paper's 0.97 +- 0.03 (0.87-1.00)",
             "Wadell (1932); maximum projection (Sneed & Folk 1958); curvature scale space "
             "(Mokhtarian & Mackworth 1992)"),
         "outline_chart": (
