@@ -51,7 +51,7 @@ ALLOWED = {
     "backends/packing/__init__.py::pack_mesh": _BEING_SPLIT,
     "backends/packing/closing.py::_close_bonds": _BEING_SPLIT,
     "backends/packing/diagnostics.py::_packing_info": _BEING_SPLIT,
-    "descriptors/library.py::stable_poses": _BEING_SPLIT,
+    "descriptors/poses.py::stable_poses": _BEING_SPLIT,  # moved out of library.py
     "descriptors/library.py::build_library": _BEING_SPLIT,
     "descriptors/geometry.py::maximum_inscribed_sphere": _BEING_SPLIT,
     "descriptors/screen.py::screen": _BEING_SPLIT,
