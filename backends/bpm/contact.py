@@ -6,7 +6,7 @@ Frictional contact (ESyS-Particle ``CRotFrictionInteraction::calcSimpleForces``,
     overlap   delta = r1 + r2 - |x1 - x2| > 0  (no force, no tension, otherwise)
     normal    Fn = kn delta  along  n = (x2 - x1)/|x2 - x1|  (pushes the pair apart)
               kn = pi E_c (r1 + r2) / 4
-    shear     Fs <- P_t Fs + ks ds,  ds = tangential part of the relative velocity of the
+    shear     Fs <- Fs + ks ds,  ds = tangential part of the relative velocity of the
               contact point times dt,  ks = pi G_c (r1 + r2) / 4
     Coulomb   static/dynamic, as ESyS's FrictionPrms(dynamicMu, staticMu): a sticking
               contact slips when |Fs| > mu_s Fn, a slipping one keeps slipping while
@@ -15,10 +15,9 @@ Frictional contact (ESyS-Particle ``CRotFrictionInteraction::calcSimpleForces``,
               Coulomb cap |Fs| <= mu Fn)
 
 The contact point is ``x2 + r2 (x1 - x2) / (r1 + r2)``; the shear force acts
-there, so each particle also gets its moment.  One deliberate difference from
-ESyS: the stored shear force is projected onto the current tangent plane
-(``P_t``) before the increment, so that it stays tangential when the contact
-rotates (ESyS keeps the old vector); the two agree to first order.
+there, so each particle also gets its moment.  As in ESyS, the stored shear
+force is not projected onto the current tangent plane when the contact rotates
+(only the increment is tangential).
 
 Walls (ESyS ``NRotElasticWall``): frictionless linear springs,
 ``F = k_i (r_i - dist)`` along the wall normal with ``k_i`` from
@@ -84,11 +83,10 @@ def frictional_contact(x1, y1, z1, x2, y2, z2, r1, r2,
     uy = (v2y + (w2z * l2x - w2x * l2z)) - (v1y + (w1z * l1x - w1x * l1z))
     uz = (v2z + (w2x * l2y - w2y * l2x)) - (v1z + (w1x * l1y - w1y * l1x))
     un = ux * nx + uy * ny + uz * nz
-    # keep the stored shear force tangential, then add the increment
-    sn = sx * nx + sy * ny + sz * nz
-    sx = sx - sn * nx + ks * (ux - un * nx) * dt
-    sy = sy - sn * ny + ks * (uy - un * ny) * dt
-    sz = sz - sn * nz + ks * (uz - un * nz) * dt
+    # add the tangential increment to the stored shear force, as it is (as ESyS does)
+    sx = sx + ks * (ux - un * nx) * dt
+    sy = sy + ks * (uy - un * ny) * dt
+    sz = sz + ks * (uz - un * nz) * dt
     s2 = sx * sx + sy * sy + sz * sz
     limit = (mu_d if slipping else mu_s) * fn
     slipping = s2 > limit * limit
