@@ -237,7 +237,7 @@ def test_issue_targets_on_one_packing(static_results):
     table = engine_comparison.difference_table(results)
     assert engine_comparison.check_targets(table) == []
     rows = table.set_index("backend")
-    # README's figures (+0.12 %, -0.40 %) held to 1 %: the same law and time step leave
+    # README's figures (+0.13 %, -0.32 %) held to 1 %: the same law and time step leave
     # only the engines' platen and damping bookkeeping (the issue's 3 % / 10 % are targets
     # for different engines, far looser than what this pair shows)
     assert abs(rows.loc["esys", "stiffness_rel_diff"]) <= 0.01
@@ -347,3 +347,53 @@ def test_a_kept_work_directory_reads_back_into_the_same_result(name, tmp_path):
     again = engine.read_results(workdir, s, "static", scene, engine.material)
     pdt.assert_frame_equal(again.history, result.history, check_exact=True)
     assert again.outputs() == result.outputs()
+
+
+def _break_records(result):
+    """Record of each broken bond, {bond: record}: the first record at or after its break.
+
+    Records, not times: ESyS's driver sees a break at the record after it (its bond
+    savers run every record), the Numba engine at the step itself.
+    """
+    every = result.provenance["scene_record_every"]
+    record = np.ceil(result.events["time_s"].to_numpy() / (every * result.provenance["dt_s"])
+                     - 1e-6).astype(int)
+    return dict(zip(result.events["bond"].astype(int).tolist(), record.tolist(), strict=True))
+
+
+@pytest.mark.slow
+def test_numba_and_esys_agree_on_an_impact(gengeo_disk):
+    """The SILC impact on a GenGeo disk, 0.11 ms, same dt: the rod force to 1e-4, same breaks.
+
+    The 50.8 mm ball from 0.5 m on GenGeo's 386-particle disk (``conftest.GENGEO_DISK``),
+    the impedance rod, no damping, the placeholder siltstone (contact mu 0.6 sliding and
+    static).  First measured with the contact law that projected the stored shear force:
+    the rod-force histories within 2.7e-5 of their peak, the first 18 bonds breaking at
+    the same records, to 0.118 ms; the engines part after, as the disk is crushed to
+    fragments whose paths differ by rounding (over 1 ms the peak rod forces were 0.793
+    and 0.850 kN after 20 identical breaks).  On the unprojected law (ESyS's) the rod
+    force and its peak held 1e-4, the first 12 breaks came at the same records and the
+    13th (bond 647) one record later in ESyS (benchmarks/results/esys_plain.md).  Bounds:
+    1e-4 of the peak; Numba's first 15 breaks are ESyS's, each within one record.
+    """
+    from shapematters import backends
+    from shapematters.backends.packing_io import read_packing
+
+    _backend_class("esys")
+    specimen = read_packing(gengeo_disk, units="mm")
+    options = dict(record_every=20, max_duration_s=1.1e-4)
+    numba = backends.get("numba", threads=1, material=MAT).run_dynamic(specimen, **options)
+    esys = backends.get("esys", timeout_s=1800, material=MAT).run_dynamic(
+        specimen, dt_s=numba.provenance["dt_s"], **options)
+    ours, theirs = numba.history, esys.history
+    assert len(ours) == len(theirs)
+    peak = ours["force_kN"].max()
+    assert peak > 0.1  # the rod is loaded (0.119 kN measured)
+    assert np.max(np.abs(theirs["force_kN"] - ours["force_kN"])) < 1e-4 * peak
+    assert esys.peak_force_kN == pytest.approx(numba.peak_force_kN, rel=1e-4)
+    assert len(numba.events) >= 15
+    # Numba's first 15 breaks are ESyS's, each within one record (measured on this code: the
+    # first 12 at the same records, the 13th, bond 647, one record later in ESyS)
+    ours, theirs = _break_records(numba), _break_records(esys)
+    first = sorted(ours, key=lambda bond: (ours[bond], bond))[:15]
+    assert all(bond in theirs and abs(theirs[bond] - ours[bond]) <= 1 for bond in first)
