@@ -130,16 +130,12 @@ def run(specimens: Iterable, backends: Sequence[str] = ("numba", "esys", "yade")
     specimens can be added one invocation at a time.
     """
     from shapematters import backends as registry
-    from shapematters.cube import read_run, write_run
-    from shapematters.errors import SetupError
     from shapematters.progress import progress
 
     check_max_steps_factor(max_steps_factor)
     specimens = list(specimens)
     backends = list(backends)
-    for mode in modes:
-        if mode not in ("static", "dynamic"):
-            raise InputError(f"unknown mode {mode!r}; use static and/or dynamic")
+    _check_modes(modes)
     check_available(backends)
     engines = {name: registry.get(name, **(backend_options or {}).get(name, {}))
                for name in backends}
@@ -150,51 +146,94 @@ def run(specimens: Iterable, backends: Sequence[str] = ("numba", "esys", "yade")
     done = {}
     for specimen, mode, name in progress(jobs, desc="crossval", total=len(jobs),
                                          enabled=show_progress):
-        fingerprint = specimen.fingerprint()
-        overrides = dict((scene_options or {}).get(mode, {}))
-        if mode == "static" and not all(e.capabilities.frictional_platens
-                                        for e in engines.values()):
-            # like for like: when one engine has frictionless platens only, every engine has
-            overrides.setdefault("platen_friction", 0.0)
-        time_step = "given" if "dt_s" in overrides else "own"
         ref = done.get((specimen.name, mode, reference))
-        if same_time_step and name != reference and "dt_s" not in overrides and ref:
-            overrides["dt_s"] = float(ref.provenance["dt_s"])
-            time_step = f"reference ({reference})"
-        if (mode == "static" and max_steps_factor is not None and name != reference and ref
-                and "max_steps" not in overrides):
-            from shapematters.backends.scenes import StaticScene
-
-            default = StaticScene().replace(**overrides).max_steps
-            cap = int(np.ceil(max_steps_factor * int(ref.provenance["steps"])))
-            if cap < default:
-                overrides["max_steps"] = cap
-        stored = None
-        if folder is not None:
-            key = engines[name].run_key(specimen, mode, **overrides)
-            stored = folder / f"{specimen.name}-{mode}-{name}-{key[:16]}.nc"
-            if stored.exists():
-                results.append(read_run(stored))
-                done[(specimen.name, mode, name)] = results[-1]
-                continue
-        try:
-            result = engines[name].run(specimen, mode, **overrides)
-        except SetupError:  # refused before any work: above this engine's critical dt
-            if not time_step.startswith("reference"):
-                raise
-            overrides.pop("dt_s")
-            time_step = f"own ({reference}'s is above this engine's critical time step)"
-            result = engines[name].run(specimen, mode, **overrides)
-        result.provenance["time_step"] = time_step
-        if specimen.fingerprint() != fingerprint:  # pragma: no cover - a backend bug
-            raise RuntimeError(f"backend {name!r} modified specimen {specimen.name!r}")
-        result.provenance.setdefault("packing_sha256", fingerprint)
-        if stored is not None:
-            folder.mkdir(parents=True, exist_ok=True)
-            write_run(stored, result, specimen)
+        overrides, time_step = _scene_overrides(
+            mode, name, reference, ref, engines, scene_options, same_time_step, max_steps_factor
+        )
+        result = _run_or_read(engines[name], name, specimen, mode, overrides, time_step,
+                              reference, folder)
         results.append(result)
         done[(specimen.name, mode, name)] = result
     return results
+
+
+def _check_modes(modes: Sequence[str]) -> None:
+    """Refuse a mode other than static and dynamic."""
+    for mode in modes:
+        if mode not in ("static", "dynamic"):
+            raise InputError(f"unknown mode {mode!r}; use static and/or dynamic")
+
+
+def _scene_overrides(mode: str, name: str, reference: str, ref, engines: dict,
+                    scene_options: dict | None, same_time_step: bool,
+                    max_steps_factor: float | None) -> tuple[dict, str]:
+    """The scene overrides of backend ``name``'s run, and how its time step was chosen.
+
+    ``ref`` is the reference backend's result of the same specimen and mode (None until
+    it has run).  Like for like: when one engine has frictionless platens only, every
+    engine's static platens are frictionless.  The other engines take the reference's
+    time step (``same_time_step``) and a step cap of ``max_steps_factor`` times its steps.
+    """
+    overrides = dict((scene_options or {}).get(mode, {}))
+    if mode == "static" and not all(e.capabilities.frictional_platens
+                                    for e in engines.values()):
+        overrides.setdefault("platen_friction", 0.0)
+    time_step = "given" if "dt_s" in overrides else "own"
+    if same_time_step and name != reference and "dt_s" not in overrides and ref:
+        overrides["dt_s"] = float(ref.provenance["dt_s"])
+        time_step = f"reference ({reference})"
+    if (mode == "static" and max_steps_factor is not None and name != reference and ref
+            and "max_steps" not in overrides):
+        from shapematters.backends.scenes import StaticScene
+
+        default = StaticScene().replace(**overrides).max_steps
+        cap = int(np.ceil(max_steps_factor * int(ref.provenance["steps"])))
+        if cap < default:
+            overrides["max_steps"] = cap
+    return overrides, time_step
+
+
+def _run_or_read(engine, name: str, specimen, mode: str, overrides: dict, time_step: str,
+                 reference: str, folder: Path | None):
+    """The stored run of ``folder`` with the same run key, or a new run stored there."""
+    from shapematters.cube import read_run, write_run
+
+    stored = None
+    if folder is not None:
+        key = engine.run_key(specimen, mode, **overrides)
+        stored = folder / f"{specimen.name}-{mode}-{name}-{key[:16]}.nc"
+        if stored.exists():
+            return read_run(stored)
+    result = _run_one(engine, name, specimen, mode, overrides, time_step, reference)
+    if stored is not None:
+        folder.mkdir(parents=True, exist_ok=True)
+        write_run(stored, result, specimen)
+    return result
+
+
+def _run_one(engine, name: str, specimen, mode: str, overrides: dict, time_step: str,
+             reference: str):
+    """One engine's run; with the engine's own time step if it refuses the reference's.
+
+    The result's provenance records how the time step was chosen and the packing's
+    sha256, checked unchanged by the run.
+    """
+    from shapematters.errors import SetupError
+
+    fingerprint = specimen.fingerprint()
+    try:
+        result = engine.run(specimen, mode, **overrides)
+    except SetupError:  # refused before any work: above this engine's critical dt
+        if not time_step.startswith("reference"):
+            raise
+        overrides.pop("dt_s")
+        time_step = f"own ({reference}'s is above this engine's critical time step)"
+        result = engine.run(specimen, mode, **overrides)
+    result.provenance["time_step"] = time_step
+    if specimen.fingerprint() != fingerprint:  # pragma: no cover - a backend bug
+        raise RuntimeError(f"backend {name!r} modified specimen {specimen.name!r}")
+    result.provenance.setdefault("packing_sha256", fingerprint)
+    return result
 
 
 def collect_runs(run_dirs: Sequence[str | os.PathLike], specimens: Sequence[str] | None = None,

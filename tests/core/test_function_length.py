@@ -56,8 +56,6 @@ ALLOWED = {
     "descriptors/geometry.py::maximum_inscribed_sphere": _BEING_SPLIT,
     "descriptors/screen.py::screen": _BEING_SPLIT,
     "benchmarks/bench_engine.py::main": _BEING_SPLIT,
-    # --- pure Python, being split in this branch (issue 11)
-    "pipelines/engine_comparison.py::run": _BEING_SPLIT,
 }
 
 
