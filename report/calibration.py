@@ -62,8 +62,21 @@ def _read(directory: str, name: str):
         return None
     validation = folder / "validation.csv"
     return {"record": calibration_record(str(toml)), "material": load_material(str(toml)),
+            "geometry": _geometry(folder / "calibration.json"),
             "design": pd.read_csv(folder / "design.csv"),
             "validation": pd.read_csv(validation) if validation.is_file() else pd.DataFrame()}
+
+
+def _geometry(path: Path):
+    """The lab specimens' sizes the calibration ran (its ``calibration.json``; the default
+    :class:`~shapematters.backends.labtests.LabGeometry` when the file is absent)."""
+    from shapematters.backends.labtests import LabGeometry
+
+    if not path.is_file():
+        return LabGeometry()
+    stored = json.loads(path.read_text())["config"]["geometry"]
+    return LabGeometry(**{k: float.fromhex(v) if isinstance(v, str) else float(v)
+                          for k, v in stored.items()})
 
 
 def calibration() -> dict | None:
@@ -94,15 +107,18 @@ def summary_text() -> str:
     achieved = record["achieved"]
     parts = [f"{_label(k)} {a['mean']:.3g} ± {a['std']:.2g} (target {targets[k]:g}, "
              f"{100 * a['relative_error']:+.1f} %)" for k, a in achieved.items()]
-    across = 10.0 / (2 * record["mean_radius_mm"])
+    g = found["geometry"]
+    across = g.ucs_diameter_mm / (2 * record["mean_radius_mm"])
     met = ("every target is met within "
            if record["targets_met"] else "the targets are not all met within ")
     same = ("" if _matches_cube(found) else " **The cube's material values differ from "
             "this calibration's: the cube was run on another version of the material.**")
     return (f"The cube's runs used `{name}`, calibrated by `shapematters calibrate` on "
             f"assumed targets ({targets['source']}). The design ran "
-            f"{record['design_points']} points of UCS (D10 × H20 mm cylinder) and Brazilian "
-            f"(D10 × t5 mm disk) tests at {across:.0f} particles across the 10 mm diameter, "
+            f"{record['design_points']} points of UCS (D{g.ucs_diameter_mm:g} × "
+            f"H{g.ucs_height_mm:g} mm cylinder) and Brazilian (D{g.disk_diameter_mm:g} × "
+            f"t{g.disk_thickness_mm:g} mm disk) tests at {across:.0f} particles across the "
+            f"{g.ucs_diameter_mm:g} mm diameter, "
             f"the main job's resolution, in {record['cpu_time_s'] / 3600:.2f} CPU h. On "
             f"{max(a['runs'] for a in achieved.values())} fresh packing seeds the calibrated "
             f"material gives {'; '.join(parts)}: {met}{100 * targets['tolerance']:.0f} %. "
