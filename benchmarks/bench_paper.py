@@ -18,7 +18,8 @@ numbers: timings taken while other work shares the machine are upper bounds.
 
 Results go to ``benchmarks/results/bench_paper.json`` (or ``--out``).  Run:
 ``python benchmarks/bench_paper.py [--workers N] [--specimens rock_001,...]
-[--skip-report] [--keep DIR]``.
+[--skip-report] [--quick] [--keep DIR]``; ``--quick`` times ``paper --quick``
+(one packing per specimen), the preset README offers when the default job is long.
 """
 
 from __future__ import annotations
@@ -96,7 +97,7 @@ def _stages(lines: list[tuple[float, str]]) -> dict:
 
 
 def main(workers: int | None, specimens: str | None, skip_report: bool, keep: str | None,
-         out_name: str) -> dict:
+         out_name: str, quick: bool = False) -> dict:
     head = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "HEAD"], check=True,
                           capture_output=True, text=True).stdout.strip()
     out = {"commit": head, "target_s": TARGET_S,
@@ -123,6 +124,8 @@ def main(workers: int | None, specimens: str | None, skip_report: bool, keep: st
                 cmd += ["--specimens", specimens]
             if skip_report:
                 cmd += ["--skip-report"]
+            if quick:
+                cmd += ["--quick"]
             out["command"] = " ".join(cmd[1:])
             out["job_s"], lines = _timed(cmd, clone, env, log)
             out["total_s"] = time.perf_counter() - start
@@ -149,11 +152,12 @@ def _cli() -> None:
     parser.add_argument("--workers", type=int, help="Dask workers (default: the job's, cores)")
     parser.add_argument("--specimens", help="comma-separated subset of the library")
     parser.add_argument("--skip-report", action="store_true", help="stop after the cube")
+    parser.add_argument("--quick", action="store_true", help="time paper --quick")
     parser.add_argument("--keep", help="work in this folder and keep it (clone, venv, log)")
     parser.add_argument("--out", default="bench_paper.json",
                         help="results file name in benchmarks/results/")
     args = parser.parse_args()
-    main(args.workers, args.specimens, args.skip_report, args.keep, args.out)
+    main(args.workers, args.specimens, args.skip_report, args.keep, args.out, args.quick)
 
 
 if __name__ == "__main__":
