@@ -43,15 +43,30 @@ def lint(session: nox.Session) -> None:
     session.run("ruff", "check", ".")
 
 
+#: What ``nox -s bench`` runs, in order: (script in benchmarks/, its arguments).  The engine
+#: bench runs the engines on the disk and the block with the per-core ratios against
+#: ESyS-Particle and YADE (``--ratios``: no scaling in N); the main job is timed from a fresh
+#: clone as ``paper --quick`` (one packing per specimen).  Both finish in minutes; the full
+#: versions take hours here and are run by hand: ``python benchmarks/bench_engine.py`` (the
+#: scaling to 200 000 particles) and ``python benchmarks/bench_paper.py`` (the default job).
+BENCH = (("bench_descriptors.py", ()), ("bench_analysis.py", ()),
+         ("bench_engine.py", ("--ratios",)), ("bench_paper.py", ("--quick",)))
+
+
 @nox.session(python=PYTHON)
 def bench(session: nox.Session) -> None:
-    """Benchmarks: every ``benchmarks/bench_*.py``; results to ``benchmarks/results/``."""
+    """Benchmarks (:data:`BENCH`); results to ``benchmarks/results/``.
+
+    ``nox -s bench -- engine paper`` runs only the scripts whose names contain a word given.
+    ``bench_report.py`` needs a results cube and is run by hand (``python
+    benchmarks/bench_report.py CUBE``).
+    """
     session.install(".[distributed]")
-    scripts = sorted((ROOT / "benchmarks").glob("bench_*.py"))
-    if session.posargs:
-        scripts = [s for s in scripts if any(p in s.stem for p in session.posargs)]
-    for script in scripts:
-        session.run("python", str(script), env={"MPLBACKEND": "Agg"})
+    scripts = [(name, args) for name, args in BENCH
+               if not session.posargs or any(p in name for p in session.posargs)]
+    env = {"MPLBACKEND": "Agg", "NUMBA_CACHE_DIR": str(ROOT / ".nox" / "numba-cache")}
+    for name, args in scripts:
+        session.run("python", str(ROOT / "benchmarks" / name), *args, env=env)
 
 
 @nox.session(python=PYTHON)

@@ -25,9 +25,17 @@ Anchors measured on our 2-core machines (REFERENCE 4.1-4.2, one core): ESyS 1.5e
 and YADE 1.1e6 particle-steps/s on a 16 187-particle GenGeo disk;
 2.5e5 and 2.1e5 on a 15 000-particle hexagonal block.
 
+The per-core line printed after the external engines (stored as ``per_core``) is
+issue 18's ratio: Numba on one thread over each engine on one thread or one worker
+process (:data:`PER_CORE`), in the same run on the same packings, with the CPU, the
+core count and the load average over the run.  ``--ratios`` stops there (the engines
+on the disk and the block, 1 and 2 Numba threads; no scaling in N): it is what
+``nox -s bench`` runs.
+
 Results go to ``benchmarks/results/bench_engine.json`` (``bench_engine_quick.json``
-with ``--quick``, or the file ``--out`` names).  Run:
-``python benchmarks/bench_engine.py [--quick] [--out FILE.json]``.
+with ``--quick``, ``bench_engine_ratios.json`` with ``--ratios``, or the file
+``--out`` names).  Run:
+``python benchmarks/bench_engine.py [--quick] [--ratios] [--out FILE.json]``.
 """
 
 from __future__ import annotations
@@ -51,6 +59,9 @@ RESULTS = Path(__file__).parent / "results"
 #: issue 18's targets: Numba on one thread over ESyS-Particle's plain script on one worker,
 #: 2 threads over 1, and the engine's state in bytes per particle
 TARGETS = {"ratio_over_esys_plain": 10.0, "speedup_2_threads": 1.8, "bytes_per_particle": 600.0}
+#: what "per core" means in the ratios: each engine on one thread or one worker process
+PER_CORE = ("Numba 1 thread; ESyS-Particle 1 worker process (mpirun -np 2: MPI's master and "
+            "one worker), plain script and adapter; YADE 1 thread (-j 1)")
 
 
 def scene():
@@ -99,46 +110,85 @@ def _load() -> list[float]:
 
 def main(quick: bool = False, steps: int | None = None, repeats: int | None = None,
          sizes: tuple[int, ...] | None = None, scaling_only: bool = False,
-         out_name: str | None = None) -> dict:
-    import numba
-
+         out_name: str | None = None, ratios_only: bool = False) -> dict:
+    """Run the benchmark (module doc); ``ratios_only`` stops before the scaling in N."""
     from shapematters import backends
-    from shapematters.backends.packing import PACKING_VERSION
 
     steps = steps or (300 if quick else 2000)
     repeats = repeats or (1 if quick else 3)
     sizes = sizes or ((2_000, 15_000) if quick else (2_000, 15_000, 50_000, 200_000))
-    out = {"settings": {"steps": steps, "repeats": repeats, "sizes": list(sizes)},
-           "machine": {"cpu": cpu_model(), "cores": os.cpu_count(),
-                       "numba_threads_max": numba.config.NUMBA_NUM_THREADS,
-                       "python": platform.python_version(), "machine": platform.machine(),
-                       "numba": numba.__version__, "packing_version": PACKING_VERSION,
-                       "load_average_at_start": _load()},
-           "anchors": ANCHORS, "runs": [], "quick": quick,
-           "memory_note": "memory_bytes: bytes of the engine's state arrays (particles, bonds, "
-                          "contacts); peak_rss_bytes: the benchmark process's peak resident set "
-                          "(Python, Numba and every specimen built so far)"}
-    t0 = time.perf_counter()
+    out = _record(steps, repeats, sizes, quick)
     default = ("bench_engine_quick.json" if quick else
-               "bench_engine_scaling.json" if scaling_only else "bench_engine.json")
-    out_file = RESULTS / (out_name or default)
+               "bench_engine_scaling.json" if scaling_only else
+               "bench_engine_ratios.json" if ratios_only else "bench_engine.json")
+    save = _saver(out, RESULTS / (out_name or default))
+    reference = disk(15_000) if 15_000 in sizes or not scaling_only else None
+    if not scaling_only:
+        specimens = (reference, fcc_block())
+        one = _numba_runs(out, specimens, steps, repeats, save)
+        # external engines on the same packings, same run: ESyS-Particle's plain script first
+        status = backends.available()
+        out["ratio_numba_over_engine"] = {}
+        if status.get("esys", (False, ""))[0]:
+            _esys_plain(out, one, specimens, max(100, steps // 4), repeats, save)
+        for name in ("esys", "yade"):
+            ok, reason = status.get(name, (False, "not registered"))
+            if not ok:
+                print(f"{name}: not usable here ({reason})")
+                continue
+            # ESyS's adapter spends a minute starting (one MPI call per particle): one timing
+            _adapter(out, one, name, specimens, max(100, steps // 4),
+                     1 if name == "esys" else repeats, save)
+        _per_core(out)
+    if not ratios_only:
+        _scaling(out, reference, sizes, steps, repeats, save)
+    _summary(out)
+    out["peak_rss_bytes"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+    out["machine"]["load_average_at_end"] = _load()
+    save("all")
+    return out
+
+
+def _record(steps: int, repeats: int, sizes: tuple[int, ...], quick: bool) -> dict:
+    """The results record before any timing: settings, machine, anchors."""
+    import numba
+
+    from shapematters.backends.packing import PACKING_VERSION
+
+    return {"settings": {"steps": steps, "repeats": repeats, "sizes": list(sizes)},
+            "machine": {"cpu": cpu_model(), "cores": os.cpu_count(),
+                        "numba_threads_max": numba.config.NUMBA_NUM_THREADS,
+                        "python": platform.python_version(), "machine": platform.machine(),
+                        "numba": numba.__version__, "packing_version": PACKING_VERSION,
+                        "load_average_at_start": _load()},
+            "anchors": ANCHORS, "runs": [], "quick": quick,
+            "memory_note": "memory_bytes: bytes of the engine's state arrays (particles, bonds, "
+                           "contacts); peak_rss_bytes: the benchmark process's peak resident "
+                           "set (Python, Numba and every specimen built so far)"}
+
+
+def _saver(out: dict, out_file: Path):
+    """``save(stage)``: write what is measured so far (a long run on a shared machine may be
+    cut short), with the stage reached and the wall time since the start."""
+    from shapematters.io import write_text_atomic
+
+    t0 = time.perf_counter()
 
     def save(stage: str) -> None:
-        """Write what is measured so far (a long run on a shared machine may be cut short)."""
-        from shapematters.io import write_text_atomic
-
         out["complete_up_to"] = stage
         out["wall_time_s"] = time.perf_counter() - t0
         write_text_atomic(out_file, json.dumps(out, indent=1, default=str))
 
-    reference = disk(15_000) if 15_000 in sizes or not scaling_only else None
-    if scaling_only:
-        _scaling(out, reference, sizes, steps, repeats, save)
-        return out
-    block = fcc_block()
+    return save
+
+
+def _numba_runs(out, specimens, steps: int, repeats: int, save) -> dict:
+    """The built-in engine on 1 and 2 threads on each specimen; returns the 1-thread rows."""
+    from shapematters import backends
+
     for threads in (1, 2):
         engine = backends.get("numba", threads=threads)
-        for specimen in (reference, block):
+        for specimen in specimens:
             row = measure(engine, specimen, steps, repeats)
             row["load_average"] = _load()
             out["runs"].append(row)
@@ -151,6 +201,7 @@ def main(quick: bool = False, steps: int | None = None, repeats: int | None = No
     two = {r["specimen"]: r for r in out["runs"] if r["threads"] == 2}
     out["speedup_2_threads"] = {k: two[k]["particle_steps_per_s"] / one[k]["particle_steps_per_s"]
                                 for k in one}
+    reference, block = specimens
     out["ratio_to_esys_anchor"] = {
         "disk": one[reference.name]["particle_steps_per_s"] / ANCHORS[
             "esys_disk_particle_steps_per_s"],
@@ -159,40 +210,56 @@ def main(quick: bool = False, steps: int | None = None, repeats: int | None = No
     print("2-thread speed-up:", out["speedup_2_threads"])
     print("ratio to the ESyS anchors (1 core):", out["ratio_to_esys_anchor"])
     save("numba")
-    # external engines on the same packings, same run: ESyS-Particle's plain script first
-    status = backends.available()
-    out["ratio_numba_over_engine"] = {}
-    if status.get("esys", (False, ""))[0]:
-        _esys_plain(out, one, (reference, block), max(100, steps // 4), save)
-    for name in ("esys", "yade"):
-        ok, reason = status.get(name, (False, "not registered"))
-        if not ok:
-            print(f"{name}: not usable here ({reason})")
-            continue
-        other = backends.get(name)
-        for specimen in (reference, block):
-            row = measure(other, specimen, max(100, steps // 4))
-            row["load_average"] = _load()
-            ratio = one[specimen.name]["particle_steps_per_s"] / row["particle_steps_per_s"]
-            row["ratio_numba_over_engine"] = ratio
-            out["ratio_numba_over_engine"][f"{name}_{specimen.name}"] = ratio
-            out["runs"].append(row)
-            print(f"{name} {specimen.name}: {row['particle_steps_per_s']:.3g} particle-steps/s "
-                  f"stepping; start-up {row['startup_s']:.2f} s, file exchange "
-                  f"{row['file_exchange_s']:.2f} s; numba / {name} = {ratio:.2f}", flush=True)
-            save(f"{name}_{specimen.name}")
-    _scaling(out, reference, sizes, steps, repeats, save)
-    _summary(out)
-    return out
+    return one
 
 
-def _esys_plain(out, one, specimens, n_steps, save) -> None:
-    """ESyS-Particle by the plain script, no field saver, on the same packings (module doc)."""
+def _adapter(out, one, name: str, specimens, n_steps: int, repeats: int, save) -> None:
+    """An external engine through its adapter (``measure_throughput``) on each specimen."""
+    from shapematters import backends
+
+    other = backends.get(name)
+    for specimen in specimens:
+        row = measure(other, specimen, n_steps, repeats)
+        row["load_average"] = _load()
+        ratio = one[specimen.name]["particle_steps_per_s"] / row["particle_steps_per_s"]
+        row["ratio_numba_over_engine"] = ratio
+        out["ratio_numba_over_engine"][f"{name}_{specimen.name}"] = ratio
+        out["runs"].append(row)
+        print(f"{name} {specimen.name}: {row['particle_steps_per_s']:.3g} particle-steps/s "
+              f"stepping; start-up {row['startup_s']:.2f} s, file exchange "
+              f"{row['file_exchange_s']:.2f} s; numba / {name} = {ratio:.2f}", flush=True)
+        save(f"{name}_{specimen.name}")
+
+
+def _per_core(out) -> None:
+    """Issue 18's per-core line: Numba on one thread over each engine on one process, this run."""
+    machine = out["machine"]
+    load = [r["load_average"][0] for r in out["runs"]]
+    ratios = out["ratio_numba_over_engine"]
+    out["per_core"] = {"engines": PER_CORE, "cpu": machine["cpu"], "cores": machine["cores"],
+                       "load_average_1min": [min(load), max(load)], "ratios": dict(ratios)}
+    if not ratios:
+        print("per core: no external engine usable here (backends.available())", flush=True)
+        return
+    split = sorted((key.split("_", 1)[::-1], value) for key, value in ratios.items())
+    text = "; ".join(f"{specimen} numba / {engine} {value:.1f}x"
+                     for (specimen, engine), value in split)
+    print(f"per core ({PER_CORE}), same run, same packings, on {machine['cpu']}, "
+          f"{machine['cores']} cores, 1-min load {min(load):.2f}-{max(load):.2f}: {text}",
+          flush=True)
+
+
+def _esys_plain(out, one, specimens, n_steps, repeats, save) -> None:
+    """ESyS-Particle by the plain script, no field saver, on the same packings (module doc);
+    the fastest of ``repeats`` timings, as for Numba."""
     from shapematters.backends.esys_plain import plain_throughput
 
     for specimen in specimens:
-        row = plain_throughput(specimen, n_steps=n_steps, scene=scene())
+        rows = [plain_throughput(specimen, n_steps=n_steps, scene=scene())
+                for _ in range(repeats)]
+        row = max(rows, key=lambda r: r["particle_steps_per_s"])
         row["specimen"] = specimen.name
+        row["repeats"] = repeats
         row["load_average"] = _load()
         ratio = one[specimen.name]["particle_steps_per_s"] / row["particle_steps_per_s"]
         row["ratio_numba_over_engine"] = ratio
@@ -246,9 +313,6 @@ def _scaling(out, reference, sizes, steps, repeats, save) -> None:
               f"{row['memory_bytes_per_particle']:.0f} bytes per particle", flush=True)
         del specimen
         save(f"scaling_{n}")
-    out["peak_rss_bytes"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
-    out["machine"]["load_average_at_end"] = _load()
-    save("all")
 
 
 def _cli() -> None:
@@ -261,10 +325,13 @@ def _cli() -> None:
     parser.add_argument("--sizes", type=int, nargs="+", help="particle counts of the scaling")
     parser.add_argument("--scaling-only", action="store_true",
                         help="only the scaling in N (to bench_engine_scaling.json)")
+    parser.add_argument("--ratios", action="store_true",
+                        help="only the engines on the disk and the block, with the per-core "
+                             "ratios (no scaling in N; to bench_engine_ratios.json)")
     parser.add_argument("--out", help="results file name in benchmarks/results/")
     args = parser.parse_args()
     main(args.quick, args.steps, args.repeats, tuple(args.sizes) if args.sizes else None,
-         args.scaling_only, args.out)
+         args.scaling_only, args.out, args.ratios)
 
 
 if __name__ == "__main__":

@@ -55,7 +55,6 @@ ALLOWED = {
     "descriptors/library.py::build_library": _BEING_SPLIT,
     "descriptors/geometry.py::maximum_inscribed_sphere": _BEING_SPLIT,
     "descriptors/screen.py::screen": _BEING_SPLIT,
-    "benchmarks/bench_engine.py::main": _BEING_SPLIT,
 }
 
 
