@@ -74,6 +74,30 @@ def test_engine_throughput_table_is_bench_engine_json(readme):
     assert_quoted(readme, f"ESyS-Particle {min(startup):.0f}-{max(startup):.0f} s")
 
 
+def test_per_core_ratios_are_bench_engine_ratios_json(readme):
+    """README's per-core sentence is the ``nox -s bench`` record (``bench_engine.py --ratios``):
+    each engine on one thread or one worker process, the same packings, one run."""
+    record = json.loads((RESULTS / "bench_engine_ratios.json").read_text())
+    runs, per_core = _runs(record), record["per_core"]
+    machine = record["machine"]
+    assert per_core["cores"] == machine["cores"] and record["complete_up_to"] == "all"
+    load = per_core["load_average_1min"]
+    assert_quoted(readme, f"({machine['cpu']}, {machine['cores']} cores, 1-min load average "
+                          f"{load[0]:.2f}-{load[1]:.2f}")
+    disk, block = "disk_15000", "fcc_block"
+    numba = [runs["numba", 1, s]["particle_steps_per_s"] for s in (disk, block)]
+    assert_quoted(readme, f"Numba {sci(numba[0])} (disk) and {sci(numba[1])} (block)")
+    for engine, words in (("esys-plain", "ESyS-Particle by its plain script"),
+                          ("esys", "through the adapter"), ("yade", "YADE")):
+        rates = [runs[engine, None, s]["particle_steps_per_s"] for s in (disk, block)]
+        ratios = [per_core["ratios"][f"{engine}_{s}"] for s in (disk, block)]
+        assert ratios == pytest.approx([n / r for n, r in zip(numba, rates, strict=True)])
+        assert_quoted(readme, f"{words} {sci(rates[0])} and {sci(rates[1])} (Numba "
+                              f"{ratios[0]:.1f}x and {ratios[1]:.1f}x)")
+    speedup = record["speedup_2_threads"]
+    assert_quoted(readme, f"2 threads {speedup[disk]:.2f}x and {speedup[block]:.2f}x one")
+
+
 def test_openmp_rerun_is_bench_engine_omp_json(readme):
     record = json.loads((RESULTS / "bench_engine_omp.json").read_text())
     runs = _runs(record)
