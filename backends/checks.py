@@ -93,12 +93,15 @@ def tiny_specimen(radius_mm: float = 0.5, diameter_mm: float = 8.0,
 
     The cylinder axis is x (the disk stands on its rim and is loaded across its
     diameter along z); every bonded pair touches exactly, so no bond starts
-    stressed whatever the rest-length convention.  About 300 particles with the
-    defaults.
+    stressed whatever the rest-length convention.  175 particles (764 bonds) with
+    the defaults; a long ``thickness_mm`` makes a rod of any size at the same strain
+    rate.
     """
     a = math.sqrt(2.0) * radius_mm  # half the FCC cube side: nearest neighbours at 2 r
-    n = int(math.ceil(max(diameter_mm, thickness_mm) / a)) + 2
-    grid = np.stack(np.meshgrid(*(np.arange(-n, n + 1),) * 3, indexing="ij"), -1).reshape(-1, 3)
+    nx = int(math.ceil(thickness_mm / a)) + 2  # lattice cells spanning the disk, each axis
+    nd = int(math.ceil(diameter_mm / a)) + 2
+    axes = (np.arange(-nx, nx + 1), np.arange(-nd, nd + 1), np.arange(-nd, nd + 1))
+    grid = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
     grid = grid[grid.sum(axis=1) % 2 == 0]
     centres = grid * a
     inside = ((np.abs(centres[:, 0]) <= 0.5 * thickness_mm - radius_mm)

@@ -25,16 +25,64 @@ def test_same_specimen_same_result_bitwise(tiny):
         np.testing.assert_array_equal(a.snapshots[label], b.snapshots[label])
 
 
+#: Scene of the 1-against-2-threads tests: platens at 5 m/s for 2 500 steps.  On the small
+#: disk the first bond breaks at step 1 646 and the run ends by its failure rule before
+#: step 3 000 (511 bonds broken); at QUICK_STATIC's 0.2 m/s, 2 000 steps reach a strain
+#: of 6.4e-5 and break nothing, so the broken bonds' contacts were never summed on two
+#: threads.
+THREADS_SCENE = QUICK_STATIC.replace(platen_speed_m_s=5.0, max_steps=2500)
+
+
 def test_one_and_two_threads_give_identical_results(tiny):
     """Per-bond forces are gathered per particle in a fixed order: thread count does not matter."""
-    scene = QUICK_STATIC.replace(max_steps=2000)  # enough steps for bonds to break
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # the short run stops at max_steps by design
-        one = backends.get("numba", threads=1).run_static(tiny, scene=scene)
-        two = backends.get("numba", threads=2).run_static(tiny, scene=scene)
+        warnings.simplefilter("ignore")  # the short run may stop at max_steps
+        one = backends.get("numba", threads=1).run_static(tiny, scene=THREADS_SCENE)
+        two = backends.get("numba", threads=2).run_static(tiny, scene=THREADS_SCENE)
+    assert len(one.events) > 0  # bonds broke: the contacts they leave are summed too
     pdt.assert_frame_equal(one.history, two.history, check_exact=True)
     pdt.assert_frame_equal(one.events, two.events, check_exact=True)
     assert one.provenance["threads"] == 1 and two.provenance["threads"] == 2
+
+
+#: Length of the FCC rod of :func:`test_one_and_two_threads_agree_with_more_force_pass_blocks`:
+#: the small disk's 8 mm section drawn out to 240 mm, 11 629 particles, the smallest
+#: round length past the 11 314 particles at which ``state.block_count`` doubles from 8 to
+#: 16 (n / 1000 = 2^3.5); loaded across the same 8 mm, so bonds break as early (in steps)
+#: as on the small disk.
+ROD_LENGTH_MM = 240.0
+
+
+@pytest.mark.slow
+def test_one_and_two_threads_agree_with_more_force_pass_blocks(tiny):
+    """README's bitwise claim past both of the engine's size thresholds.
+
+    The small disk (175 particles) has the force pass's minimum of 8 blocks and is below
+    ``PARALLEL_MIN_PARTICLES``; the rod has 16 blocks, which Numba splits between the
+    two threads, and would run on every thread by default.  Its histories, breaks
+    and snapshots on 1 and 2 threads are the same bits.  A data race in the force pass
+    (cross-block bonds added straight into the loads of particles that another task
+    owns, right on one thread) makes this test and the small disk's fail: see the
+    commit that added it.
+    """
+    from shapematters.backends.bpm.engine import PARALLEL_MIN_PARTICLES
+    from shapematters.backends.bpm.state import block_count
+    from shapematters.backends.checks import tiny_specimen
+
+    rod = tiny_specimen(thickness_mm=ROD_LENGTH_MM)
+    assert block_count(tiny.n_particles) == 8
+    assert block_count(rod.n_particles) == 16 and rod.n_particles > PARALLEL_MIN_PARTICLES
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the short run stops at max_steps by design
+        one = backends.get("numba", threads=1).run_static(rod, scene=THREADS_SCENE)
+        two = backends.get("numba", threads=2).run_static(rod, scene=THREADS_SCENE)
+    assert one.provenance["threads"] == 1 and two.provenance["threads"] == 2
+    assert len(one.events) > 0  # bonds broke: the contacts they leave are summed too
+    pdt.assert_frame_equal(one.history, two.history, check_exact=True)
+    pdt.assert_frame_equal(one.events, two.events, check_exact=True)
+    assert one.snapshots.keys() == two.snapshots.keys()
+    for label in one.snapshots:
+        np.testing.assert_array_equal(one.snapshots[label], two.snapshots[label])
 
 
 def test_static_quality_and_snapshots(tiny):
