@@ -16,9 +16,11 @@ the same as ESyS's (see :data:`~shapematters.backends.mapping.YADE_DIFFERENCES`,
 recorded in every result): stiffness is matched, peak force is compared.
 
 Ports: every ``yade`` session opens a Python console server (from port
-9000 up) and an XML-RPC info server (from 21000 up) on localhost; YADE takes
-the first port whose ``bind`` succeeds, so parallel runs never collide.  The
-ports a run used are parsed from its banner into ``provenance["ports"]``.
+9000 up) and an XML-RPC info server (from 21000 up) on every interface; YADE
+takes the first port whose ``bind`` succeeds, and a port another session
+listens on does not bind, so live sessions never share one (two runs that do
+not overlap in time may both report 9000).  The ports a run used are parsed
+from its banner into ``provenance["ports"]``.
 """
 
 from __future__ import annotations

@@ -293,33 +293,93 @@ def test_dynamic_run_starts_with_the_ball_energy(name):
     assert res.provenance["stop_reason"] in ("duration", "ball_rebounded")
 
 
-def test_parallel_yade_runs_get_their_own_ports_and_directories():
+def _listen_on_first_free_port(start):
+    """A socket listening on the first port from ``start`` up that binds, as a live YADE holds.
+
+    With SO_REUSEADDR, as YADE's XML-RPC server: the most permissive listener.
+    """
+    import socket
+
+    for port in range(start, start + 1000):
+        sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            sock.bind(("", port))
+        except OSError:
+            sock.close()
+            continue
+        sock.listen()
+        return sock
+    pytest.fail(f"no free port in {start}-{start + 999}")
+
+
+#: A short YADE run on the bonded pair (frictionless: YADE's platens have no friction).
+PAIR_OPTIONS = {"platen_speed_m_s": 1.0, "max_strain": 0.004, "record_every": 20,
+                "platen_friction": 0.0}
+
+
+def test_a_yade_session_never_takes_a_port_that_another_session_holds():
+    """Two YADE runs collide only if one listened on a port the other holds: it cannot.
+
+    YADE opens its two servers by trying ports upwards from 9000 and 21000 until a
+    ``bind`` succeeds (``yade.remote.GenericTCPServer``, ``runServers``), and Linux
+    refuses a bind to a port another socket listens on (the XML-RPC server's
+    SO_REUSEADDR does not override a listener).  Here the first free port of each range
+    is held by a listening socket, as by a live session, during a YADE run: the run
+    takes other ports.  A run reporting a held port would show that two live sessions
+    can share one.
+    """
+    cls = _backend_class("yade")
+    held = [_listen_on_first_free_port(9000), _listen_on_first_free_port(21000)]
+    try:
+        result = cls(timeout_s=300).run_static(pair_specimen(), **PAIR_OPTIONS)
+    finally:
+        held_ports = [sock.getsockname()[1] for sock in held]
+        for sock in held:
+            sock.close()
+    ports = result.provenance["ports"]
+    assert ports["python_console"] >= 9000 and ports["python_console"] != held_ports[0]
+    assert ports["xmlrpc_info"] >= 21000 and ports["xmlrpc_info"] != held_ports[1]
+
+
+def test_parallel_yade_runs_get_their_own_directories_and_agree(tmp_path):
+    """Two YADE runs at once, in one parent directory: their own directories, the same result.
+
+    The ports they report are not compared: two sessions that do not overlap in time
+    (the first can finish its short run before the second opens its servers, as seen
+    once under load) rightly both take 9000; that live sessions never share a port is
+    :func:`test_a_yade_session_never_takes_a_port_that_another_session_holds`.
+    """
     from shapematters.backends.bpm.simulation import stable_time_step
-    from shapematters.backends.scenes import StaticScene
 
     cls = _backend_class("yade")
     s = pair_specimen()
     results = [None, None]
-    options = {"platen_speed_m_s": 1.0, "max_strain": 0.004, "record_every": 20,
-               "platen_friction": 0.0}
-    # compile the time-step bound first, so that both threads launch YADE together and its
-    # two sessions are alive at once (the test is about concurrent sessions)
-    stable_time_step(s, cls().material, "static", StaticScene(**options))
+    # compile the time-step bound first, so that both threads launch YADE together
+    stable_time_step(s, cls().material, "static", StaticScene(**PAIR_OPTIONS))
     start = threading.Barrier(2)
 
     def run(i):
-        engine = cls(timeout_s=300)
+        engine = cls(timeout_s=300, workdir=tmp_path, keep_workdir=True)
         start.wait()
-        results[i] = engine.run_static(s, **options)
+        try:
+            results[i] = engine.run_static(s, **PAIR_OPTIONS)
+        except Exception as err:  # re-raised in the test's thread below
+            results[i] = err
 
     threads = [threading.Thread(target=run, args=(i,)) for i in range(2)]
     for t in threads:
         t.start()
     for t in threads:
         t.join()
-    ports = [r.provenance["ports"] for r in results]
-    assert all(p.get("python_console") and p.get("xmlrpc_info") for p in ports)
-    assert ports[0]["python_console"] != ports[1]["python_console"]
+    for r in results:
+        if isinstance(r, Exception):
+            raise r
+    dirs = [Path(r.provenance["workdir"]) for r in results]
+    assert dirs[0] != dirs[1] and all(d.parent == tmp_path for d in dirs)
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(d.name for d in dirs)
+    assert all(p.get("python_console") and p.get("xmlrpc_info")
+               for p in (r.provenance["ports"] for r in results))
     assert results[0].stiffness_kN == pytest.approx(results[1].stiffness_kN, rel=1e-12)
 
 
