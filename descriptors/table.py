@@ -85,16 +85,22 @@ def descriptor_table(files: Sequence[str | Path], units: str = "mm", repair: boo
 
 def write_descriptor_table(files: Sequence[str | Path], out: str | Path, **options
                            ) -> tuple[pd.DataFrame, list[str]]:
-    """Compute and write ``out`` (CSV) and ``out.units.json``; returns (table, skipped)."""
-    from shapematters.io import atomic_path, write_text_atomic
+    """Compute and write ``out`` (CSV) and ``out.units.json``; returns (table, skipped).
+
+    The table is written first and the sidecar after it, with the table's SHA-256: a
+    sidecar describes exactly one table, so a table cut short, replaced, or left stale
+    by a failed write is never taken for the one the sidecar describes.
+    """
+    from shapematters.io import atomic_path, check_output_file, sha256_file, write_text_atomic
 
     out = Path(out)
     if out.suffix.lower() != ".csv":
         raise InputError(f"--out must name a .csv file, got {out.name!r}")
+    check_output_file(out)
     table, sidecar = descriptor_table(files, **options)
-    sidecar = {"table": out.name, **sidecar}
-    write_text_atomic(out.with_name(out.name + ".units.json"),
-                      json.dumps(sidecar, indent=2) + "\n")
     with atomic_path(out) as tmp:
         table.to_csv(tmp, float_format="%.10g")
+    sidecar = {"table": out.name, "table_sha256": sha256_file(out), **sidecar}
+    write_text_atomic(out.with_name(out.name + ".units.json"),
+                      json.dumps(sidecar, indent=2) + "\n")
     return table, sidecar["skipped"]

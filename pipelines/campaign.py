@@ -341,16 +341,52 @@ def _split_replicate(stem: str, names: set[str]) -> tuple[str, int]:
 
 
 def read_descriptor_table(path: str | os.PathLike):
-    """(table indexed by specimen, units dict) from a ``shapematters descriptors`` CSV."""
+    """(table indexed by specimen, units dict) from a ``shapematters descriptors`` CSV.
+
+    Refused in one line: a missing or unreadable file, a table without numeric
+    descriptor columns (a semicolon-separated file reads as one column), repeated
+    specimen names, and a table that is not the one its sidecar ``.units.json``
+    describes (its SHA-256, or its specimens, differ: a table cut short or replaced).
+    """
     import pandas as pd
 
+    from shapematters.io import sha256_file
+
     path = Path(path)
-    if not path.exists():
+    if not path.is_file():
         raise InputError(f"descriptor table {path} not found; make it with `shapematters "
                          f"descriptors data/specimens/*.stl --out {path}`")
-    table = pd.read_csv(path, index_col=0)
+    try:
+        table = pd.read_csv(path, index_col=0)
+    except (ValueError, UnicodeDecodeError, pd.errors.ParserError) as err:
+        raise InputError(f"cannot read descriptor table {path}: {str(err).splitlines()[0]}; "
+                         "write it with `shapematters descriptors`") from None
+    fix = "make it with `shapematters descriptors`"
+    if table.shape[1] == 0 or table.empty:
+        raise InputError(f"descriptor table {path} has no descriptor columns or no rows (is "
+                         f"it comma-separated, as `shapematters descriptors` writes?); {fix}")
+    text = [c for c in table.columns if not pd.api.types.is_numeric_dtype(table[c])]
+    if text:
+        raise InputError(f"descriptor table {path}: column {text[0]!r} is not numeric (is the "
+                         f"file comma-separated, with a '.' decimal point?); {fix}")
+    table.index = table.index.astype(str)
+    repeated = sorted(set(table.index[table.index.duplicated()]))
+    if repeated:
+        raise InputError(f"descriptor table {path} has specimen(s) {', '.join(repeated)} twice; "
+                         f"{fix}")
     units: dict[str, str] = {}
     sidecar = path.with_name(path.name + ".units.json")
     if sidecar.exists():  # written by `shapematters descriptors`
-        units = json.loads(sidecar.read_text()).get("units", {})
+        try:
+            record = json.loads(sidecar.read_text())
+        except (ValueError, UnicodeDecodeError):
+            raise InputError(f"{sidecar} is not a descriptor-table sidecar (corrupt?); "
+                             f"{fix}") from None
+        units = record.get("units", {})
+        recorded = record.get("table_sha256")
+        names = sorted(record.get("specimens", {}))
+        if (recorded is not None and recorded != sha256_file(path)) or \
+                (recorded is None and names and names != sorted(table.index)):
+            raise InputError(f"descriptor table {path} is not the table its sidecar {sidecar.name} "
+                             f"describes (cut short or replaced?); {fix}")
     return table, units

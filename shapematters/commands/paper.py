@@ -62,19 +62,29 @@ def register(subparsers) -> argparse.ArgumentParser:
 
 
 def descriptors_up_to_date(csv_path: Path, stls: list[Path]) -> bool:
-    """True when ``csv_path`` was computed from exactly these STL files (by SHA-256)
-    with today's descriptor definitions (``catalogue.DEFINITIONS_VERSION``)."""
+    """True when ``csv_path`` is the whole table computed from exactly these STL files with
+    today's descriptor definitions (``catalogue.DEFINITIONS_VERSION``).
+
+    The sidecar records each STL's SHA-256, the definitions' version and the table's own
+    SHA-256; a table whose checksum is not the recorded one (cut short, edited, left stale
+    by a failed write), or a sidecar that cannot be read, means the table is computed again.
+    """
     from shapematters.descriptors.catalogue import DEFINITIONS_VERSION
     from shapematters.io import sha256_file
 
     sidecar = csv_path.with_name(csv_path.name + ".units.json")
-    if not (csv_path.exists() and sidecar.exists()):
+    if not (csv_path.is_file() and sidecar.is_file()):
         return False
-    recorded = json.loads(sidecar.read_text())
-    if recorded.get("definitions_version") != DEFINITIONS_VERSION:
+    try:
+        record = json.loads(sidecar.read_text())
+        recorded = {k: v.get("sha256") for k, v in record.get("specimens", {}).items()}
+    except (ValueError, UnicodeDecodeError, AttributeError):
         return False
-    current = {p.stem: sha256_file(p) for p in stls}
-    return {k: v.get("sha256") for k, v in recorded.get("specimens", {}).items()} == current
+    if record.get("definitions_version") != DEFINITIONS_VERSION:
+        return False
+    if record.get("table_sha256") != sha256_file(csv_path):
+        return False
+    return recorded == {p.stem: sha256_file(p) for p in stls}
 
 
 def run(args) -> int:
