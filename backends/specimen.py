@@ -215,21 +215,28 @@ class Specimen:
     @classmethod
     def load(cls, path: str | os.PathLike) -> Specimen:
         import json
+        import zipfile
+        import zlib
 
+        # np.load reads an .npz lazily: a file cut short (a killed write, a full disk) fails
+        # when its arrays are read, so every array is read here, inside the one check.
         try:
-            data = np.load(path, allow_pickle=False)
-        except (OSError, ValueError) as err:
-            raise InputError(f"cannot read specimen file {path}: {err}; "
-                             "write it with Specimen.save") from None
-        meta = json.loads(bytes(data["meta_json"]).decode())
+            with np.load(path, allow_pickle=False) as npz:
+                data = {key: npz[key] for key in npz.files}
+            meta = json.loads(bytes(data["meta_json"]).decode())
+            fields = (meta["name"], meta["h0_mm"], meta["pose"], meta["packing_info"],
+                      data["centres_m"], data["radii_m"], data["bonds"])
+        except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile, zlib.error) as err:
+            raise InputError(f"cannot read specimen file {path} ({type(err).__name__}: {err}); "
+                             "it is not a whole Specimen.save file") from None
+        name, h0_mm, pose, packing_info, centres_m, radii_m, bonds = fields
         mesh = None
         if "mesh_vertices_mm" in data:
             import trimesh
 
             mesh = trimesh.Trimesh(data["mesh_vertices_mm"], data["mesh_faces"], process=False)
-        return cls(name=meta["name"], mesh=mesh, h0_mm=meta["h0_mm"],
-                   centres_m=data["centres_m"], radii_m=data["radii_m"], bonds=data["bonds"],
-                   pose=meta["pose"], packing_info=meta["packing_info"])
+        return cls(name=name, mesh=mesh, h0_mm=h0_mm, centres_m=centres_m, radii_m=radii_m,
+                   bonds=bonds, pose=pose, packing_info=packing_info)
 
 
 def _jsonable(value):

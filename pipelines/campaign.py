@@ -23,25 +23,42 @@ value, resolution, seed or scene option) is refused rather than mixed with old r
 Each packing records the SHA-256 of the STL it was made from: a specimen whose STL
 changed is packed again, so its runs get new keys and are redone.
 
+Faults a rerun repairs, each with a note: a packing or run file that cannot be read
+(cut short by a kill, a full disk) is made again; the temporary files of writes that
+were killed are removed.  Faults it refuses, in one line and before anything is written
+(:meth:`Campaign.check`): an output folder it cannot write, another configuration, a
+backend that is not installed, a missing specimen or a mesh that is not a closed solid,
+and a descriptor table that does not cover the library (:func:`read_descriptor_table`).
+
+A campaign directory is guarded by a lock file (``campaign.lock``, an exclusive
+``flock`` held while a process packs, runs or gathers; it goes when that process ends,
+however it ends): a second process on the same directory is refused instead of running
+the same work twice.
+
 Runs execute through :func:`shapematters.pipelines.execution.execute` (Dask
 ``LocalCluster``, SLURM or serial, longest runs first).
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import fcntl
 import json
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 from shapematters.data import DEFAULT_MATERIAL, DEFAULT_REPLICATES
-from shapematters.errors import InputError
-from shapematters.io import write_text_atomic
+from shapematters.errors import EngineNotInstalled, InputError
+from shapematters.io import ATOMIC_TEMPORARY, check_output_folder, write_text_atomic
 from shapematters.pipelines.execution import SCHEDULERS, RunTask, execute, slurm_cluster
 
 __all__ = ["SCHEDULERS", "Campaign", "CampaignConfig", "read_descriptor_table",
            "slurm_cluster"]
+
+#: The lock file of a campaign directory (see the module docstring).
+LOCK_NAME = "campaign.lock"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -125,6 +142,7 @@ class Campaign:
         self.material = config.load_material()
         #: What a rerun found and did about it (a recomputed run, ...), one line each.
         self.notes: list[str] = []
+        self._lock_depth = 0
 
     # ------------------------------------------------------------------ layout
     @property
@@ -152,52 +170,168 @@ class Campaign:
         return {name: entry.path for name, entry in
                 list_specimens(self.config.specimen_dir, names).items()}
 
+    # ------------------------------------------------------------------ guard
+    @contextlib.contextmanager
+    def locked(self) -> Iterator[None]:
+        """Hold the directory's lock for the block (re-entrant); refuse if another has it.
+
+        The lock file is removed on release, and a directory this call made is removed
+        again when the block leaves it empty (a refused command writes nothing).
+        """
+        if self._lock_depth:
+            self._lock_depth += 1
+            try:
+                yield
+            finally:
+                self._lock_depth -= 1
+            return
+        check_output_folder(self.directory)
+        made = not self.directory.exists()
+        self.directory.mkdir(parents=True, exist_ok=True)
+        path = self.directory / LOCK_NAME
+        while True:
+            fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                holder = os.read(fd, 64).decode(errors="replace").strip() or "unknown"
+                os.close(fd)
+                raise InputError(f"{self.directory} is in use by another shapematters process "
+                                 f"(pid {holder}); wait for it to finish or use another "
+                                 "--out") from None
+            try:  # the holder that just let go removes the file: lock the file that is there
+                if os.stat(path).st_ino == os.fstat(fd).st_ino:
+                    break
+            except FileNotFoundError:
+                pass
+            os.close(fd)
+        os.ftruncate(fd, 0)
+        os.write(fd, f"{os.getpid()}\n".encode())
+        self._lock_depth = 1
+        try:
+            yield
+        finally:
+            self._lock_depth = 0
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(path)
+            os.close(fd)
+            if made:
+                with contextlib.suppress(OSError):
+                    self.directory.rmdir()  # only if empty
+
+    def check(self) -> None:
+        """Every refusal that needs no work, before anything is written.
+
+        The output folder, the configuration against ``campaign.json``, the backends
+        being installed here, and the library listing (every configured specimen).
+        """
+        check_output_folder(self.directory)
+        self._check_config(write=False)
+        from shapematters.backends import load_class
+
+        for name in self.config.backends:
+            check = getattr(load_class(name), "availability", None)
+            ok, reason = check() if check else (True, "")
+            if not ok:
+                raise EngineNotInstalled(f"backend {name!r} is not usable: {reason}")
+        self.library()
+
+    def _remove_leftovers(self) -> None:
+        """Remove the temporary files of atomic writes that a killed process left."""
+        left = [p for p in self.directory.rglob(".*") if p.is_file()
+                and ATOMIC_TEMPORARY.match(p.name) and p.name != LOCK_NAME]
+        for path in left:
+            path.unlink()
+        if left:
+            self.notes.append(f"removed {len(left)} temporary file(s) left by an interrupted "
+                              f"write ({', '.join(str(p) for p in left[:3])})")
+
     # ------------------------------------------------------------------ stages
+    def _has_work(self) -> bool:
+        return any(self.directory.glob("packings/*.npz")) or \
+            any(self.directory.glob("runs/*/*/*.nc"))
+
     def _check_config(self, write: bool = True) -> None:
-        """Refuse a directory holding another configuration; with ``write``, record ours."""
+        """Refuse a directory holding another configuration; with ``write``, record ours.
+
+        A ``campaign.json`` beside no packing and no run file (a configuration that was
+        refused later) holds nothing to mix with, and is replaced.
+        """
         path = self.directory / "campaign.json"
         mine = self.config.as_dict()
         if path.exists():
             try:
                 theirs = json.loads(path.read_text())
-            except ValueError:
+                if not isinstance(theirs, dict):
+                    raise ValueError
+            except (ValueError, UnicodeDecodeError):
                 raise InputError(f"{path} is not a campaign file (corrupt?); delete it to "
                                  "start the campaign afresh (run files are kept)") from None
             differ = sorted(k for k in set(theirs) | set(mine)
                             if k not in self.FREE_FIELDS and theirs.get(k) != mine.get(k))
-            if differ:
+            if differ and self._has_work():
                 what = ", ".join(f"{k}: {theirs.get(k)!r} there, {mine.get(k)!r} now"
                                  for k in differ)
                 raise InputError(
                     f"{self.directory} holds a campaign with another configuration ({what}); "
                     "use a new --out directory (or delete it) instead of mixing runs")
-        elif write:
+            if not differ:
+                return
+        if write:
             write_text_atomic(path, json.dumps(mine, indent=2, sort_keys=True) + "\n")
 
-    def pack(self, progress: bool | None = None) -> dict[str, Path]:
-        """Pack every specimen once (cached in ``packings/``)."""
+    def _load_packing(self, name: str, replicate: int = 0):
+        """The stored packing of ``name`` (one replicate), or None when there is none or it
+        cannot be read."""
         from shapematters.backends import Specimen
+
+        path = self.packing_path(name, replicate)
+        if not path.exists():
+            return None
+        try:
+            return Specimen.load(path)
+        except InputError:
+            self.notes.append(f"{path}: unreadable (corrupt or cut short); packed again")
+            return None
+
+    def pack(self, progress: bool | None = None) -> dict[str, Path]:
+        """Pack every specimen once (cached in ``packings/``).
+
+        Every check comes first (:meth:`check`, each mesh to pack read and validated),
+        so a refused campaign writes nothing.
+        """
+        from shapematters.backends import Specimen
+        from shapematters.descriptors import load_mesh
         from shapematters.io import sha256_file
         from shapematters.progress import progress as bar
 
-        self._check_config()
-        out = {}
-        jobs = [(name, stl, k) for name, stl in self.library().items() for k in self.replicates]
-        for name, stl, k in bar(jobs, desc="packing", total=len(jobs), enabled=progress):
-            path = self.packing_path(name, k)
-            source = sha256_file(stl)
-            if path.exists():
-                # a packing records the STL it was made from; one made from an older version
-                # of the specimen is redone (packings imported without a record are kept)
-                made_from = Specimen.load(path).packing_info.get("source_sha256")
-                if made_from in (None, source):
-                    out[(name, k)] = path
-                    continue
-            specimen = Specimen.from_mesh(stl, particles_across=self.config.particles_across,
-                                          seed=self.config.seed + k, name=name, rest=False)
-            specimen.packing_info["source_sha256"] = source
-            specimen.save(path)
-            out[(name, k)] = path
+        self.check()
+        with self.locked():
+            self._check_config(write=False)  # another process may have started meanwhile
+            out, todo = {}, {}
+            for name, stl in self.library().items():
+                source = sha256_file(stl)
+                for k in self.replicates:
+                    stored = self._load_packing(name, k)
+                    # a packing records the STL it was made from; one made from an older
+                    # version of the specimen is redone (packings imported without a record
+                    # are kept)
+                    if stored is not None and \
+                            stored.packing_info.get("source_sha256") in (None, source):
+                        out[(name, k)] = self.packing_path(name, k)
+                        continue
+                    todo[(name, k)] = (stl, source)
+            for stl, _ in dict.fromkeys(todo.values()):
+                load_mesh(stl)  # a mesh that is not a closed solid: one line now, nothing written
+            self._check_config(write=True)
+            self._remove_leftovers()
+            for (name, k), (stl, source) in bar(todo.items(), desc="packing", total=len(todo),
+                                                enabled=progress):
+                specimen = Specimen.from_mesh(stl, particles_across=self.config.particles_across,
+                                              seed=self.config.seed + k, name=name, rest=False)
+                specimen.packing_info["source_sha256"] = source
+                specimen.save(self.packing_path(name, k))
+                out[(name, k)] = self.packing_path(name, k)
         return out
 
     def _engines(self, names) -> dict:
@@ -206,19 +340,23 @@ class Campaign:
         return {name: backends.get(name, material=self.material, seed=self.config.seed)
                 for name in names}
 
-    def _stored_key(self, path: Path) -> str | None:
+    def _stored_run(self, path: Path):
+        """The Result in run file ``path`` and its run key, or (None, None) if unreadable."""
         from shapematters import cube
 
-        return json.loads(cube.read_netcdf(path).attrs["provenance_json"]).get("run_key")
+        try:
+            result = cube.read_run(path)
+        except (InputError, KeyError, ValueError, TypeError):  # cut short, or not ours
+            return None, None
+        return result, result.provenance.get("run_key")
 
     def tasks(self) -> list[RunTask]:
-        """Every run of the campaign that has no run file with its key yet."""
-        from shapematters.backends import Specimen, spec
+        """Every run of the campaign that has no readable run file with its key yet."""
+        from shapematters.backends import spec
 
         self._check_config(write=False)
-        specimens = {(name, k): Specimen.load(self.packing_path(name, k))
-                     for name in self.library() for k in self.replicates
-                     if self.packing_path(name, k).exists()}
+        specimens = {(name, k): packing for name in self.library() for k in self.replicates
+                     if (packing := self._load_packing(name, k)) is not None}
         engines = self._engines(self.config.backends)
         todo = []
         for backend, engine in engines.items():
@@ -228,10 +366,15 @@ class Campaign:
                     key = engine.run_key(specimen, mode, **options)
                     path = self.run_path(name, mode, backend, k)
                     if path.exists():
-                        if self._stored_key(path) == key:
+                        result, stored = self._stored_run(path)
+                        if result is None:
+                            self.notes.append(f"{path}: unreadable (corrupt or cut short); "
+                                              "recomputed")
+                        elif stored == key:
                             continue
-                        self.notes.append(f"{path}: made with other values (another engine "
-                                          "version or packing); recomputed")
+                        else:
+                            self.notes.append(f"{path}: made with other values (another "
+                                              "engine version or packing); recomputed")
                     cost = specimen.n_particles ** (4.0 / 3.0) * (3.0 if mode == "static"
                                                                   else 1.0)
                     seed = self.config.seed + k
@@ -248,55 +391,80 @@ class Campaign:
         """Pack, then execute every missing run (or ``tasks``); returns the run files written."""
         if scheduler not in SCHEDULERS:
             raise InputError(f"unknown scheduler {scheduler!r}; use one of {', '.join(SCHEDULERS)}")
-        if tasks is None:
-            self.pack(progress=progress)
-            tasks = self.tasks()
-        return execute(tasks, scheduler=scheduler, n_workers=n_workers,
-                       progress=progress, slurm_options=slurm_options, on_done=on_done)
+        with self.locked():
+            if tasks is None:
+                self.pack(progress=progress)
+                tasks = self.tasks()
+            return execute(tasks, scheduler=scheduler, n_workers=n_workers,
+                           progress=progress, slurm_options=slurm_options, on_done=on_done)
 
     def results(self) -> list:
         """Every finished run of this configuration: all specimens and backends on disk.
 
         A campaign rerun on a subset of the library keeps the other specimens' runs in
-        the cube; a run file whose key the configuration would not give is left out.
+        the cube; a run file whose key the configuration would not give, or that cannot
+        be read, is left out (:meth:`tasks` recomputes it).
         """
-        from shapematters import backends, cube
-        from shapematters.backends import Specimen
+        from shapematters import backends
 
         known = backends.registry()
         found = sorted(p for p in self.directory.glob("runs/*/*/*.nc")
                        if not p.name.startswith(".") and p.parts[-3] in known
                        and p.parts[-2] in ("static", "dynamic"))
         engines = self._engines(sorted({p.parts[-3] for p in found}))
+        packings: dict[tuple[str, int], object] = {}
         out = []
         names = set(self.library(subset=False))
         for path in found:
             backend, mode = path.parts[-3], path.parts[-2]
             name, k = _split_replicate(path.stem, names)
-            packing = self.packing_path(name, k)
-            if not packing.exists():
+            if (name, k) not in packings:
+                packings[(name, k)] = self._load_packing(name, k)
+            if packings[(name, k)] is None:
                 continue
-            key = engines[backend].run_key(Specimen.load(packing), mode,
+            result, stored = self._stored_run(path)
+            key = engines[backend].run_key(packings[(name, k)], mode,
                                            **self.config.options(mode))
-            if self._stored_key(path) == key:
-                out.append(cube.read_run(path))
+            if result is not None and stored == key:
+                out.append(result)
         return out
+
+    def descriptor_table(self, path: str | os.PathLike):
+        """(table, units) of a descriptor table checked against this library (one line if not).
+
+        Every specimen of the library needs its row; rows of other specimens are left
+        out of the cube, with a note.
+        """
+        table, units = read_descriptor_table(path)
+        library = list(self.library(subset=False))
+        missing = [name for name in library if name not in table.index]
+        if missing:
+            raise InputError(f"descriptor table {path} lacks the specimen(s) "
+                             f"{', '.join(missing[:6])}{' ...' if len(missing) > 6 else ''} of "
+                             f"{self.config.specimen_dir}; recompute it with `shapematters "
+                             f"descriptors {self.config.specimen_dir}/*.stl --out {path}`")
+        extra = [name for name in table.index if name not in library]
+        if extra:
+            self.notes.append(f"descriptor table {path}: rows {', '.join(extra[:6])} are not "
+                              f"specimens of {self.config.specimen_dir}; left out of the cube")
+        return table.loc[library], units
 
     def build_cube(self, descriptors_csv: str | os.PathLike | None = None) -> Path:
         """Gather the finished runs (and the descriptor table) into ``cube.nc``."""
         from shapematters import cube
         from shapematters.descriptors.library import list_specimens
 
-        descriptors, units = (None, None)
-        if descriptors_csv is not None:
-            descriptors, units = read_descriptor_table(descriptors_csv)
-        kinds = {name: entry.kind for name, entry in
-                 list_specimens(self.config.specimen_dir).items()}
-        data = cube.build_cube(self.results(), descriptors, units, specimen_kinds=kinds,
-                               loading=self.loading_geometry())
-        data.attrs["campaign_json"] = json.dumps(self.config.as_dict(), sort_keys=True)
-        data.attrs["material"] = self.material.name
-        return cube.write_cube(self.cube_path, data)
+        with self.locked():
+            descriptors, units = (None, None)
+            if descriptors_csv is not None:
+                descriptors, units = self.descriptor_table(descriptors_csv)
+            kinds = {name: entry.kind for name, entry in
+                     list_specimens(self.config.specimen_dir).items()}
+            data = cube.build_cube(self.results(), descriptors, units, specimen_kinds=kinds,
+                                   loading=self.loading_geometry())
+            data.attrs["campaign_json"] = json.dumps(self.config.as_dict(), sort_keys=True)
+            data.attrs["material"] = self.material.name
+            return cube.write_cube(self.cube_path, data)
 
 
     def loading_geometry(self):
@@ -309,7 +477,15 @@ class Campaign:
         from shapematters.io import sha256_file
 
         path = self.directory / "loading.json"
-        stored = json.loads(path.read_text()) if path.exists() else {}
+        stored = {}
+        if path.exists():
+            try:
+                stored = json.loads(path.read_text())
+                if not isinstance(stored, dict):
+                    raise ValueError
+            except (ValueError, UnicodeDecodeError):  # cut short by a kill: computed again
+                stored = {}
+                self.notes.append(f"{path}: unreadable (corrupt or cut short); computed again")
         rows, changed = {}, False
         for name, stl in self.library(subset=False).items():
             source = sha256_file(stl)

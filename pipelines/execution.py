@@ -19,6 +19,7 @@ calibration) describes each run as a :class:`RunTask` and hands the list to
 from __future__ import annotations
 
 import dataclasses
+import logging
 import os
 from collections.abc import Callable, Sequence
 
@@ -148,8 +149,11 @@ def dask_client(scheduler: str, n_workers: int | None, slurm_options: dict | Non
     if scheduler == "local":
         workers = n_workers or os.cpu_count() or 1
         # One single-threaded process per core: the engine's own threads would oversubscribe.
+        # No dashboard (its port may be taken: a warning on every run) and only Dask's
+        # errors in the log (its shutdown chatter after a Ctrl-C is not ours to show).
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None, env={"NUMBA_NUM_THREADS": "1"})
+                               dashboard_address=None, scheduler_kwargs={"dashboard": False},
+                               silence_logs=logging.ERROR, env={"NUMBA_NUM_THREADS": "1"})
     else:
         cluster = slurm_cluster(**(slurm_options or {}))
         cluster.scale(jobs=n_workers or 1)

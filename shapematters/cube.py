@@ -140,7 +140,13 @@ def write_run(path, result: Result, specimen=None) -> Path:
 
 
 def read_run(path) -> Result:
-    return result_from_run_dataset(read_netcdf(path))
+    """The Result of a run file; a file that is not a whole run file is one line."""
+    ds = read_netcdf(path)
+    try:
+        return result_from_run_dataset(ds)
+    except (KeyError, ValueError, TypeError) as err:
+        what = err.args[0] if isinstance(err, KeyError) and err.args else err
+        raise InputError(f"{path} is not a whole run file ({what}); run it again") from None
 
 
 # --------------------------------------------------------------------------- the cube
@@ -371,4 +377,10 @@ def write_cube(path, cube: xr.Dataset) -> Path:
 
 
 def read_cube(path) -> xr.Dataset:
-    return read_netcdf(path)
+    """A results cube; a netCDF file that is not one is refused in one line."""
+    ds = read_netcdf(path)
+    missing = [d for d in ("specimen", "mode", "backend") if d not in ds.coords]
+    if missing or not any(name in ds for name in schema.OUTPUT_ATTRIBUTES):
+        raise InputError(f"{path} is not a results cube (no {', '.join(missing) or 'outputs'}"
+                         "); make one with `shapematters run` or `shapematters paper`")
+    return ds

@@ -15,6 +15,7 @@ import argparse
 import json
 from pathlib import Path
 
+from shapematters.commands import positive_float, positive_int
 from shapematters.data import DEFAULT_MATERIAL, DEFAULT_REPLICATES, QUICK_REPLICATES
 from shapematters.errors import InputError
 
@@ -32,10 +33,10 @@ def register(subparsers) -> argparse.ArgumentParser:
     parser.add_argument("--data", default="data", help="data directory, default %(default)s")
     parser.add_argument("--report-dir", default="report/_build",
                         help="where the rendered report goes, default %(default)s")
-    parser.add_argument("--particles-across", type=float, default=None,
+    parser.add_argument("--particles-across", type=positive_float, default=None,
                         help="DEM resolution: mean particle diameters across h0 "
                         "(default: the campaign default, 12)")
-    parser.add_argument("--replicates", type=int, default=None,
+    parser.add_argument("--replicates", type=positive_int, default=None,
                         help="packings per specimen (packing seeds 0, 1, ...); the analysis "
                         "takes specimen means (default: the speed-accuracy study's rule at "
                         f"the default resolution, {DEFAULT_REPLICATES})")
@@ -54,7 +55,7 @@ def register(subparsers) -> argparse.ArgumentParser:
                         help="comma-separated subset of the library to run (default: all 19)")
     parser.add_argument("--scheduler", choices=("local", "slurm", "serial"), default="local",
                         help="Dask LocalCluster (default), SLURM via dask-jobqueue, or serial")
-    parser.add_argument("--workers", type=int, default=None,
+    parser.add_argument("--workers", type=positive_int, default=None,
                         help="local: worker processes (default: cores); slurm: jobs")
     parser.add_argument("--skip-report", action="store_true", help="stop after the cube")
     parser.set_defaults(func=run)
@@ -88,16 +89,17 @@ def descriptors_up_to_date(csv_path: Path, stls: list[Path]) -> bool:
 
 
 def run(args) -> int:
-    from shapematters.descriptors.library import build_library
+    from shapematters.descriptors.library import build_library, list_specimens
     from shapematters.descriptors.table import write_descriptor_table
+    from shapematters.io import check_output_folder
     from shapematters.pipelines.campaign import Campaign, CampaignConfig
 
     if args.quick and args.replicates is not None:
         raise InputError("--quick sets the replicates; give --quick or --replicates, not both")
-    data = Path(args.data)
+    data = check_output_folder(args.data)
+    if not args.skip_report:
+        check_output_folder(args.report_dir)
     specimen_dir = data / "specimens"
-    from shapematters.descriptors.library import list_specimens
-
     build_library(specimen_dir, progress=None)
     stls = [entry.path for entry in list_specimens(specimen_dir).values()]
     print(f"[1/4] specimen library: {len(stls)} specimens in {specimen_dir}", flush=True)
@@ -120,22 +122,25 @@ def run(args) -> int:
         data / f"{PAPER_CAMPAIGN}-{args.backend}"
     campaign = Campaign(campaign_dir,
                         CampaignConfig(specimen_dir=str(specimen_dir), **options))
-    campaign.pack()
-    todo = campaign.tasks()
-    total = len(todo)
-    for note in campaign.notes:
-        print(f"      note: {note}", flush=True)
-    done: list[str] = []
+    campaign.check()  # every refusal before any work
+    campaign.descriptor_table(descriptors_csv)
+    with campaign.locked():
+        campaign.pack()
+        todo = campaign.tasks()
+        total = len(todo)
+        for note in dict.fromkeys(campaign.notes):
+            print(f"      note: {note}", flush=True)
+        done: list[str] = []
 
-    def report_run(path: str) -> None:  # one line per finished run: progress in any log
-        done.append(path)
-        run = Path(path)
-        print(f"      run {len(done)}/{total}: {run.parent.parent.name} {run.parent.name} "
-              f"{run.stem}", flush=True)
+        def report_run(path: str) -> None:  # one line per finished run: progress in any log
+            done.append(path)
+            run = Path(path)
+            print(f"      run {len(done)}/{total}: {run.parent.parent.name} {run.parent.name} "
+                  f"{run.stem}", flush=True)
 
-    written = campaign.run(scheduler=args.scheduler, n_workers=args.workers,
-                           on_done=report_run, tasks=todo)
-    cube_path = campaign.build_cube(descriptors_csv)
+        written = campaign.run(scheduler=args.scheduler, n_workers=args.workers,
+                               on_done=report_run, tasks=todo)
+        cube_path = campaign.build_cube(descriptors_csv)
     print(f"[3/4] results cube {cube_path} ({len(written)} new run(s))", flush=True)
 
     if args.skip_report:

@@ -4,7 +4,14 @@ from __future__ import annotations
 
 import argparse
 
+from shapematters.commands import non_negative_int, positive_float, positive_int
 from shapematters.data import DEFAULT_MATERIAL, DEFAULT_REPLICATES
+
+#: The descriptor table a campaign puts in its cube when --descriptors is not given.
+DEFAULT_DESCRIPTORS = "data/descriptors.csv"
+
+#: The descriptor table a campaign puts in its cube when --descriptors is not given.
+DEFAULT_DESCRIPTORS = "data/descriptors.csv"
 
 
 def _csv(text: str) -> tuple[str, ...]:
@@ -19,9 +26,10 @@ def register(subparsers) -> argparse.ArgumentParser:
         "finished runs are kept.")
     parser.add_argument("--specimen-dir", default="data/specimens",
                         help="library of resting specimens (STL), default %(default)s")
-    parser.add_argument("--descriptors", default="data/descriptors.csv",
-                        help="descriptor table to put in the cube, default %(default)s "
-                        "(skipped if absent)")
+    parser.add_argument("--descriptors", default=None,
+                        help="descriptor table to put in the cube (checked before any run: "
+                        "a row for every specimen of the library); default "
+                        f"{DEFAULT_DESCRIPTORS} when it exists")
     parser.add_argument("--out", default="data/campaigns/default",
                         help="campaign directory, default %(default)s")
     parser.add_argument("--backends", type=_csv, default=("numba",),
@@ -30,10 +38,10 @@ def register(subparsers) -> argparse.ArgumentParser:
                         help="comma-separated modes, default static,dynamic")
     parser.add_argument("--specimens", type=_csv, default=None,
                         help="comma-separated subset, e.g. rock_019,rock_004 (default: all)")
-    parser.add_argument("--particles-across", type=float, default=12.0,
+    parser.add_argument("--particles-across", type=positive_float, default=12.0,
                         help="resolution: mean particle diameters across h0 (default %(default)s)")
-    parser.add_argument("--seed", type=int, default=0, help="packing and engine seed")
-    parser.add_argument("--replicates", type=int, default=DEFAULT_REPLICATES,
+    parser.add_argument("--seed", type=non_negative_int, default=0, help="packing and engine seed")
+    parser.add_argument("--replicates", type=positive_int, default=DEFAULT_REPLICATES,
                         help="packings per specimen (seeds seed, seed+1, ...); the analysis "
                         "takes specimen means, default %(default)s")
     parser.add_argument("--material", default=DEFAULT_MATERIAL,
@@ -41,7 +49,7 @@ def register(subparsers) -> argparse.ArgumentParser:
                         "file (FILE.toml or FILE.toml:NAME), default %(default)s")
     parser.add_argument("--scheduler", choices=("local", "slurm", "serial"), default="local",
                         help="Dask LocalCluster (default), SLURM via dask-jobqueue, or serial")
-    parser.add_argument("--workers", type=int, default=None,
+    parser.add_argument("--workers", type=positive_int, default=None,
                         help="local: worker processes (default: cores); slurm: jobs")
     parser.add_argument("--slurm-queue", default=None)
     parser.add_argument("--slurm-account", default=None)
@@ -68,16 +76,25 @@ def run(args) -> int:
         print(cluster.job_script())
         cluster.close()
         return 0
+    from shapematters import cube as cube_io
+
     config = CampaignConfig(specimen_dir=args.specimen_dir, backends=args.backends,
                             modes=args.modes, specimens=args.specimens,
                             particles_across=args.particles_across, seed=args.seed,
                             replicates=args.replicates, material=args.material)
     campaign = Campaign(args.out, config)
-    written = campaign.run(scheduler=args.scheduler, n_workers=args.workers,
-                           slurm_options=slurm_options(args))
-    for note in campaign.notes:
+    campaign.check()  # every refusal before any work: nothing is written
+    descriptors = args.descriptors
+    if descriptors is None and Path(DEFAULT_DESCRIPTORS).exists():
+        descriptors = DEFAULT_DESCRIPTORS
+    if descriptors is not None:
+        campaign.descriptor_table(descriptors)  # refused now, not after the campaign
+    with campaign.locked():
+        written = campaign.run(scheduler=args.scheduler, n_workers=args.workers,
+                               slurm_options=slurm_options(args))
+        cube = campaign.build_cube(descriptors)
+    for note in dict.fromkeys(campaign.notes):
         print(f"note: {note}")
-    descriptors = Path(args.descriptors)
-    cube = campaign.build_cube(descriptors if descriptors.exists() else None)
-    print(f"{len(written)} new run(s); cube with {len(campaign.results())} run(s) at {cube}")
+    runs = int(cube_io.read_cube(cube)["peak_force"].notnull().sum())
+    print(f"{len(written)} new run(s); cube with {runs} run(s) at {cube}")
     return 0
