@@ -11,6 +11,15 @@ Two levels, both netCDF:
   histories padded with NaN along ``sample``, and the shape descriptors on
   ``specimen``, so the analysis and the report need this one file.
 
+Same inputs, same results: the cube's ``provenance`` holds what a run computed
+with, never how it was executed.  The entries that record one execution
+(:data:`EXECUTION_KEYS`: wall times, threads, work directories) stay in the run
+files, the record of each execution.  The one timing the cube keeps is the
+``wall_time`` variable (the report's cost table reads it); it is the one
+variable outside the identity promised: two campaigns of the same inputs write
+cubes that are identical apart from ``wall_time``
+(``tests/faults/test_defects.py``).
+
 Names, units and long names come from :mod:`shapematters.schema`; units are
 CF/UDUNITS strings in each variable's ``units`` attribute and survive a netCDF
 round trip (``xarray.testing.assert_identical``).
@@ -33,6 +42,12 @@ from shapematters.errors import InputError
 from shapematters.io import atomic_path
 
 CONVENTIONS = "CF-1.10"
+
+#: Provenance entries that describe one execution of a run (how long it took, on how many
+#: threads, where), not what it computed: kept in run files, left out of the cube.
+EXECUTION_KEYS = frozenset({
+    "wall_time_s", "engine_wall_time_s", "startup_overhead_s", "file_exchange_s", "timings",
+    "threads", "command", "workdir", "ports"})
 
 
 def _attrs(name: str) -> dict:
@@ -256,7 +271,8 @@ def _run_variables(index: dict, coords: dict) -> dict:
             scalars[name][at] = read(r)
         strings["quality_gate"][at] = str(r.quality.get("gate", ""))
         strings["quality_reason"][at] = str(r.quality.get("gate_reason", ""))
-        strings["provenance"][at] = _json(r.provenance)
+        strings["provenance"][at] = _json({k: v for k, v in r.provenance.items()
+                                           if k not in EXECUTION_KEYS})
         for name, column in schema.HISTORY_COLUMN.items():
             values = r.history[column].to_numpy(dtype=float)
             histories[name][(*at, slice(0, len(values)))] = values
