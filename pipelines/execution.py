@@ -23,7 +23,7 @@ import logging
 import os
 from collections.abc import Callable, Sequence
 
-from shapematters.errors import InputError
+from shapematters.errors import InputError, SetupError
 
 SCHEDULERS = ("local", "slurm", "serial")
 
@@ -156,18 +156,69 @@ def dask_client(scheduler: str, n_workers: int | None, slurm_options: dict | Non
                                silence_logs=logging.ERROR, env={"NUMBA_NUM_THREADS": "1"})
     else:
         cluster = slurm_cluster(**(slurm_options or {}))
-        cluster.scale(jobs=n_workers or 1)
+        try:
+            check_slurm(cluster)
+        except BaseException:
+            cluster.close()
+            raise
+        # adapt, not scale: a worker job that ends (scancel, a node lost, its walltime) is
+        # replaced by a new one, and the tasks it held are run again elsewhere
+        jobs = n_workers or 1
+        cluster.adapt(minimum_jobs=jobs, maximum_jobs=jobs)
     return Client(cluster), cluster
 
 
 def slurm_cluster(cores: int = 1, memory: str = "4GB", walltime: str = "04:00:00",
-                  queue: str | None = None, account: str | None = None, **kwargs):
-    """A ``dask_jobqueue.SLURMCluster`` for campaigns that outgrow one machine."""
+                  queue: str | None = None, account: str | None = None,
+                  job_script_prologue: Sequence[str] = (), **kwargs):
+    """A ``dask_jobqueue.SLURMCluster`` for campaigns that outgrow one machine.
+
+    Each job is one single-threaded worker process per core.  Site settings (the network
+    interface, extra ``#SBATCH`` lines, a ``module load``) come from dask-jobqueue's
+    configuration (``~/.config/dask/jobqueue.yaml``, section ``jobqueue: slurm:``); its
+    ``job-script-prologue`` lines run before ours.
+    """
     try:
+        import dask
         from dask_jobqueue import SLURMCluster
     except ImportError:
         raise InputError("dask-jobqueue is not installed; `pip install "
                          "shapematters[distributed]`") from None
+    prologue = [*(dask.config.get("jobqueue.slurm.job-script-prologue", None) or []),
+                "export NUMBA_NUM_THREADS=1", *job_script_prologue]
     return SLURMCluster(cores=cores, processes=cores, memory=memory, walltime=walltime,
-                        queue=queue, account=account,
-                        job_script_prologue=["export NUMBA_NUM_THREADS=1"], **kwargs)
+                        queue=queue, account=account, job_script_prologue=prologue, **kwargs)
+
+
+def check_slurm(cluster, timeout_s: float = 60.0) -> None:
+    """Refuse, in one line and before any job is queued, a worker job SLURM would not run.
+
+    ``sbatch --test-only`` checks the job script against the controller (partition,
+    account, memory, walltime) without submitting it; without it a refused submission
+    would leave the campaign waiting for workers that never come.
+    """
+    import shutil
+    import subprocess
+    import tempfile
+
+    sbatch = shutil.which("sbatch")
+    if sbatch is None:
+        raise SetupError("sbatch not found: --scheduler slurm runs where SLURM's commands are "
+                         "(your cluster's login node); use --scheduler local or serial here")
+    with tempfile.NamedTemporaryFile("w", suffix=".sh", prefix="shapematters-job-",
+                                     delete=False) as script:
+        script.write(cluster.job_script())
+    try:
+        probe = subprocess.run([sbatch, "--test-only", script.name], capture_output=True,
+                               text=True, timeout=timeout_s, check=False)
+    except subprocess.TimeoutExpired:
+        raise SetupError(f"sbatch --test-only did not answer in {timeout_s:.0f} s; is the "
+                         "SLURM controller reachable from here?") from None
+    finally:
+        os.unlink(script.name)
+    if probe.returncode != 0:
+        lines = [line for line in probe.stderr.splitlines() if line.strip()]
+        reason = lines[-1].removeprefix("sbatch: error: ") if lines else \
+            f"exit status {probe.returncode}"
+        raise SetupError(f"SLURM refuses the worker job: {reason}; check --slurm-queue, "
+                         "--slurm-account, --slurm-memory and --slurm-walltime")
