@@ -33,6 +33,11 @@ def _records(frame: pd.DataFrame | None) -> list[dict]:
     return json.loads(clean.to_json(orient="records", double_precision=15))
 
 
+def _finite_or_none(value: float) -> float | None:
+    """JSON has no NaN: a value the cube does not record is null."""
+    return value if math.isfinite(value) else None
+
+
 def report_json(report) -> dict:
     """The whole report as JSON-ready data, units beside every quantity."""
     from shapematters.descriptors.pointload import INDEX_UNITS, UCS_FACTOR_SOURCES
@@ -41,7 +46,7 @@ def report_json(report) -> dict:
         "cube": {"path": report.cube.path, "material": report.cube.material,
                  "material_is_placeholder": report.cube.placeholder,
                  "example_cube": report.cube.example, "engine": report.cube.backend,
-                 "particles_across": report.cube.particles_across,
+                 "particles_across": _finite_or_none(report.cube.particles_across),
                  "shapematters_version": report.cube.package_version,
                  "specimens": report.cube.specimens},
         "notes": report.notes,
@@ -175,6 +180,8 @@ def summary_text(report) -> str:
                             on=["scan", "output", "mode"], how="left")
         columns.insert(5, "simulated")
     lines = [table[columns].to_string(index=False, float_format=lambda v: f"{v:.4g}"), ""]
+    for row in table[table.predicted.isna()].itertuples():
+        lines.append(f"{row.scan}: no prediction of {row.output} ({row.mode}): {row.status}")
     for scan, row in report.distances.iterrows():
         verdict = "OUTSIDE" if row.outside else "inside"
         lines.append(f"{scan}: Mahalanobis D^2 = {row.mahalanobis_d2:.3g} over {row.n} "

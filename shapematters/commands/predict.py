@@ -49,12 +49,14 @@ def run(args) -> int:
     from pathlib import Path
 
     from shapematters.errors import InputError
+    from shapematters.io import check_output_folder
     from shapematters.pipelines.scan_output import OUTPUT_FILES, summary_text, write_report
     from shapematters.pipelines.scan_report import scan_report
 
     if args.particles_across is not None and not args.simulate:
         raise InputError("--particles-across needs --simulate")
     if args.out is not None:  # refuse before the slow part, not after it
+        check_output_folder(args.out)
         existing = [str(Path(args.out) / n) for n in OUTPUT_FILES if (Path(args.out) / n).exists()]
         if existing:
             raise InputError(f"{', '.join(existing)} already exist(s); choose another --out "

@@ -163,10 +163,11 @@ def predict_cube(path: Path, noise_output: str | None = None,
     return write_cube(path, ds)
 
 
-def predicted_rows(root: Path, csv: str = "pred.csv"):
+def predicted_rows(root: Path, out: str = "out"):
+    """The ``predictions.csv`` that ``predict --out`` wrote into ``root/out``."""
     import pandas as pd
 
-    return pd.read_csv(root / csv)
+    return pd.read_csv(root / out / "predictions.csv")
 
 
 def write_json(path: Path, data) -> Path:
