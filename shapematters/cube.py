@@ -13,7 +13,7 @@ Two levels, both netCDF:
 
 Same inputs, same results: the cube's ``provenance`` holds what a run computed
 with, never how it was executed.  The entries that record one execution
-(:data:`EXECUTION_KEYS`: wall times, threads, work directories) stay in the run
+(:data:`EXECUTION_KEYS`: wall and CPU times, threads, work directories) stay in the run
 files, the record of each execution.  The one timing the cube keeps is the
 ``wall_time`` variable (the report's cost table reads it); it is the one
 variable outside the identity promised: two campaigns of the same inputs write
@@ -46,8 +46,8 @@ CONVENTIONS = "CF-1.10"
 #: Provenance entries that describe one execution of a run (how long it took, on how many
 #: threads, where), not what it computed: kept in run files, left out of the cube.
 EXECUTION_KEYS = frozenset({
-    "wall_time_s", "engine_wall_time_s", "startup_overhead_s", "file_exchange_s", "timings",
-    "threads", "command", "workdir", "ports"})
+    "wall_time_s", "cpu_time_s", "engine_wall_time_s", "startup_overhead_s", "file_exchange_s",
+    "timings", "threads", "command", "workdir", "ports"})
 
 
 def _attrs(name: str) -> dict:

@@ -75,8 +75,8 @@ def test_identical_campaigns_write_identical_cubes(tmp_path, monkeypatch):
     assert walls[0] != walls[1]  # the run files record each execution
     xr.testing.assert_identical(cubes[0].drop_vars("wall_time"),
                                 cubes[1].drop_vars("wall_time"))
-    assert all("wall_time_s" not in json.loads(p) and "threads" not in json.loads(p)
-               for p in cubes[1]["provenance"].values.ravel() if p)
+    recorded = [json.loads(p) for p in cubes[1]["provenance"].values.ravel() if p]
+    assert recorded and not any(cube.EXECUTION_KEYS & set(p) for p in recorded)
 
 
 def test_a_failed_table_write_leaves_the_old_pair_whole(tmp_path, monkeypatch):
