@@ -96,6 +96,15 @@ def run_task(task: RunTask) -> str:
     return task.out_path
 
 
+def run_task_on_worker(task: RunTask) -> str:
+    """:func:`run_task` in a worker process, its warnings one line each as the command line
+    shows them (a worker's stderr is the user's terminal, or a SLURM job's log)."""
+    from shapematters.errors import one_line_warnings
+
+    with one_line_warnings():
+        return run_task(task)
+
+
 def execute(tasks: Sequence[RunTask], scheduler: str = "local", n_workers: int | None = None,
             progress: bool | None = None, slurm_options: dict | None = None,
             on_done: Callable[[str], None] | None = None, desc: str = "runs") -> list[str]:
@@ -124,7 +133,8 @@ def execute(tasks: Sequence[RunTask], scheduler: str = "local", n_workers: int |
     try:
         from dask.distributed import as_completed
 
-        futures = [client.submit(run_task, task, pure=False, priority=len(todo) - k,
+        futures = [client.submit(run_task_on_worker, task, pure=False,
+                                 priority=len(todo) - k,
                                  key=f"{task.backend}-{task.mode}-{task.specimen}-"
                                      f"{task.run_key[:12]}")
                    for k, task in enumerate(todo)]

@@ -22,15 +22,13 @@ traceback).
 from __future__ import annotations
 
 import argparse
-import contextlib
 import importlib
 import os
 import re
 import sys
-import warnings
 
 from shapematters import __version__
-from shapematters.errors import ShapemattersError
+from shapematters.errors import ShapemattersError, one_line_warnings
 
 #: Terminal colour codes (a kernel's coloured traceback reaching an error message).
 ANSI_ESCAPE = re.compile(r"\x1b\[[0-9;]*[A-Za-z]")
@@ -64,29 +62,13 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
-    first = str(message).strip().splitlines()[0] if str(message).strip() else ""
-    print(f"shapematters: warning: {first} ({category.__name__})", file=sys.stderr)
-
-
-@contextlib.contextmanager
-def _one_line_warnings():
-    """Our warnings as one line each; third-party numerical warnings not shown."""
-    with warnings.catch_warnings():
-        warnings.showwarning = _show_warning
-        for module in ("numpy", "scipy", "trimesh", "pandas", "xarray", "statsmodels",
-                       "sklearn", "distributed", "dask"):
-            warnings.filterwarnings("ignore", category=RuntimeWarning, module=module)
-        yield
-
-
 def main(argv: list[str] | None = None) -> int:
     from shapematters.interrupts import Terminated, terminate_as_interrupt
 
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        with terminate_as_interrupt(), _one_line_warnings():
+        with terminate_as_interrupt(), one_line_warnings():
             status = args.func(args)
     except ShapemattersError as err:
         print(f"shapematters: error: {ANSI_ESCAPE.sub('', str(err))}", file=sys.stderr)
