@@ -122,7 +122,7 @@ def interrupt(argv: list[str], cwd: Path, stage: str, delay_s: float, sig: int,
     readers = [_Reader(proc.stdout, None), _Reader(proc.stderr, stage)]
     for reader in readers:
         reader.start()
-    if readers[1].seen.wait(timeout=timeout_s):
+    if _wait_for_mark(proc, readers[1], timeout_s):
         time.sleep(delay_s)
         if proc.poll() is None:
             if group:
@@ -130,6 +130,19 @@ def interrupt(argv: list[str], cwd: Path, stage: str, delay_s: float, sig: int,
             else:
                 proc.send_signal(sig)
     return finish(proc, readers, timeout_s)
+
+
+def _wait_for_mark(proc: subprocess.Popen, reader: _Reader, timeout_s: float) -> bool:
+    """Whether the mark came within ``timeout_s``; False as soon as the process has ended
+    without it (a command that failed early is judged at once, not after the timeout)."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if reader.seen.wait(timeout=0.2):
+            return True
+        if proc.poll() is not None:
+            reader.join(timeout=5)  # its last lines may still be in the pipe
+            return reader.seen.is_set()
+    return False
 
 
 def leftovers(root: Path) -> list[Path]:

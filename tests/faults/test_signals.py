@@ -4,7 +4,8 @@ campaign directory.  Each case runs the real command line in a fresh interpreter
 a cube identical to that of an uninterrupted run (byte for byte, or apart from its
 ``wall_time`` where the runs take real time).
 
-After SIGINT the program stops with one line (exit 130) and leaves no temporary file;
+After SIGINT the program stops with one line (exit 130; SIGTERM, as ``scancel`` sends,
+143) and leaves no temporary file;
 after SIGKILL nothing can run, so the checks are that every visible file is whole and
 that the rerun removes what the killed writes left.  The delays are drawn from a seeded
 generator inside each stage's window (printed in the test ids).
@@ -36,6 +37,10 @@ STAGES = {
 }
 CASES = [(stage, sig, float(RNG.uniform(0.0, STAGES[stage][1])))
          for stage in STAGES for sig in (signal.SIGINT, signal.SIGKILL)]
+CASES.append(("packing", signal.SIGTERM, float(RNG.uniform(0.0, STAGES["packing"][1]))))
+#: The one line and exit status of a signal the program can answer (``shapematters.cli``).
+ANSWERED = {signal.SIGINT: (INTERRUPTED, 130),
+            signal.SIGTERM: (INTERRUPTED.replace("interrupted", "terminated"), 143)}
 
 
 def assert_same_cube(path, reference) -> None:
@@ -50,6 +55,13 @@ def assert_same_cube(path, reference) -> None:
         return
     xr.testing.assert_identical(cube.read_cube(path).drop_vars("wall_time"),
                                 cube.read_cube(reference).drop_vars("wall_time"))
+
+
+def answer(err: str) -> list[str]:
+    """The lines of ``err`` apart from the program's one-line warnings (a coarse resolution
+    warns before the runs start)."""
+    return [line for line in err.strip().splitlines()
+            if not line.startswith("shapematters: warning: ")]
 
 
 def _library(root, stage):
@@ -93,9 +105,10 @@ def test_a_signal_loses_nothing_and_the_rerun_finishes_identically(stage, sig, d
     if hit.status == 0:  # the command finished before the signal: nothing to judge
         pytest.skip(f"the {stage} stage ended within {delay:.2f} s")
     assert signals.unreadable_outputs(tmp_path) == []  # every visible file is whole
-    if sig == signal.SIGINT:
-        assert hit.status == 130, hit.err
-        assert hit.err.strip().splitlines() == [INTERRUPTED]
+    if sig in ANSWERED:
+        line, status = ANSWERED[sig]
+        assert hit.status == status, hit.err
+        assert answer(hit.err) == [line]
         assert signals.leftovers(tmp_path) == []
     else:
         assert hit.status == -signal.SIGKILL
@@ -123,7 +136,8 @@ def test_two_processes_on_one_campaign_directory(tmp_path):
     readers = [signals._Reader(first.stdout, None), signals._Reader(first.stderr, "stepping")]
     for reader in readers:
         reader.start()
-    assert readers[1].seen.wait(timeout=600), "the first process never started a run"
+    assert signals._wait_for_mark(first, readers[1], 600), \
+        f"the first process never started a run: {''.join(readers[1].lines)[-500:]}"
     second = signals.run(SLOW, tmp_path, env=env)
     assert second.status == 1
     assert second.err.strip().splitlines() == [
@@ -143,11 +157,11 @@ def test_ctrl_c_on_a_local_dask_cluster_is_one_line(tmp_path):
     """Ctrl-C in a terminal reaches every process of the job: the client and the Dask
     workers.  One line, exit 130, no temporary file, and the rerun finishes the cube."""
     toy_library(tmp_path)
-    argv = [*SLOW[:-3], "--scheduler", "local", "--workers", "2", "--particles-across", "4"]
+    argv = [*SLOW[:-4], "--scheduler", "local", "--workers", "2", "--particles-across", "4"]
     hit = signals.interrupt(argv, tmp_path, "stepping", 1.0, signal.SIGINT, group=True,
                             env={"SHAPEMATTERS_SLOW_TOY_S": "3"})
     assert hit.marked and hit.status == 130, hit.err
-    assert hit.err.strip().splitlines() == [INTERRUPTED]
+    assert answer(hit.err) == [INTERRUPTED]
     assert signals.leftovers(tmp_path) == [] and signals.unreadable_outputs(tmp_path) == []
     rerun = signals.run(argv, tmp_path, env={"SHAPEMATTERS_SLOW_TOY_S": "0"})
     assert rerun.status == 0, rerun.err

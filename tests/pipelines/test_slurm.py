@@ -144,9 +144,11 @@ def _wait(ready, timeout_s: float, what: str, root: Path | None = None) -> None:
     pytest.fail(f"{what} did not start in {timeout_s:.0f} s {detail}")
 
 
-def _campaign(root: Path, **kw) -> Campaign:
-    return Campaign(root / "camp", CampaignConfig(specimen_dir=str(root / "specs"),
-                                                  backends=("slowtoy",), **kw))
+def _campaign(**kw) -> Campaign:
+    """The campaign of the working directory's ``specs``, in ``camp`` (relative paths, so
+    that two campaigns in two folders record the same configuration; a SLURM job starts
+    in the folder it was submitted from)."""
+    return Campaign("camp", CampaignConfig(specimen_dir="specs", backends=("slowtoy",), **kw))
 
 
 def _cancel_a_job_mid_run(env, logs: Path, runs: Path, cancelled: list, stop: threading.Event):
@@ -181,10 +183,12 @@ def test_campaign_on_slurm_survives_a_cancelled_worker_job(slurm, tmp_path, monk
         toy_library(root)
     logs = tmp_path / "job-logs"
     with toy_registered():
-        local = _campaign(local_root)
+        monkeypatch.chdir(local_root)
+        local = _campaign()
         local.run(scheduler="serial")
         reference = local.build_cube().read_bytes()
-        campaign = _campaign(slurm_root)
+        monkeypatch.chdir(slurm_root)
+        campaign = _campaign()
         options = {"memory": "500MB", "walltime": "00:20:00", "log_directory": str(logs),
                    "job_script_prologue": [f"export PYTHONPATH={TESTS}",
                                            "export SHAPEMATTERS_SLOW_TOY_S=4"],
@@ -221,8 +225,9 @@ def test_a_worker_job_slurm_refuses_is_one_line_before_any_job(slurm, tmp_path, 
     toy_library(tmp_path)
     with toy_registered(), pytest.raises(SetupError, match="SLURM refuses the worker job: .*"
                                          "partition"):
-        _campaign(tmp_path).run(scheduler="slurm", slurm_options={"queue": "nosuchqueue",
-                                                                  "memory": "500MB"})
+        monkeypatch.chdir(tmp_path)
+        _campaign().run(scheduler="slurm", slurm_options={"queue": "nosuchqueue",
+                                                          "memory": "500MB"})
     jobs = subprocess.run(["squeue", "-h"], env=slurm, text=True, capture_output=True).stdout
     assert jobs.strip() == ""
     with contextlib.suppress(FileNotFoundError):
