@@ -16,3 +16,24 @@ from faults.harness import run_case
 def test_fault_gets_a_clean_answer(case, tmp_path, monkeypatch):
     outcome, detail = run_case(case, tmp_path / "case", monkeypatch)
     assert outcome == "clean", detail
+
+
+def test_readme_states_the_corpus_figures():
+    """README's corpus row is this corpus: its case count, every case clean (the test above
+    holds each case to that), nothing else."""
+    import re
+    from pathlib import Path
+
+    from faults.corpus import figures
+
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text(encoding="utf-8")
+    row = re.search(r"^\| (\d+) command lines \|(.*)\|$", readme, flags=re.M)
+    assert row, "README has no row of the fault corpus's figures"
+    stated = [int(row.group(1)), *(int(c) for c in row.group(2).split("|"))]
+    header = readme[:row.start()].rstrip().splitlines()[-2]
+    assert header == ("| cases | clean | tracebacks | hangs | partial outputs | silent wrong "
+                      "results | data lost | unclear errors |")
+    expected = figures(["clean"] * len(CASES))
+    assert stated == [expected[k] for k in ("cases", "clean", "traceback", "hang",
+                                            "partial output", "silent wrong result",
+                                            "data lost", "unclear error")]
