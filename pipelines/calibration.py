@@ -175,6 +175,9 @@ class Calibration:
                 "base_material": _canonical(material_values(self.base))}
 
     def _check_directory(self) -> None:
+        from shapematters.io import check_output_folder
+
+        check_output_folder(self.dir)
         path = self.dir / "calibration.json"
         record = self.record()
         if path.exists():

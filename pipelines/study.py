@@ -266,7 +266,15 @@ class Study:
     def run(self, scheduler: str = "local", n_workers: int | None = None,
             progress: bool | None = None,
             on_done: Callable[[str], None] | None = None) -> list[str]:
-        """Pack, run every missing point, then write ``study.csv``; returns the runs written."""
+        """Pack, run every missing point, then write ``study.csv``; returns the runs written.
+
+        The output folder, the library and the sweeps are checked before anything is
+        written, so a refused study leaves nothing behind."""
+        from shapematters.io import check_output_folder
+
+        check_output_folder(self.directory)
+        self._library()
+        self.config.points()
         self.directory.mkdir(parents=True, exist_ok=True)
         self._check_config()
         self.pack(scheduler, n_workers, progress)

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from shapematters.commands import non_negative_int, positive_float, positive_int
+
 
 def register(subparsers) -> argparse.ArgumentParser:
     parser = subparsers.add_parser(
@@ -18,26 +20,27 @@ def register(subparsers) -> argparse.ArgumentParser:
                         help="targets file, default %(default)s")
     parser.add_argument("--out", default="data/calibration/siltstone",
                         help="calibration directory, default %(default)s")
-    parser.add_argument("--mean-radius-mm", type=float, default=0.6,
+    parser.add_argument("--mean-radius-mm", type=positive_float, default=0.6,
                         help="resolution: mean particle radius of the lab specimens in mm "
                         "(0.6: about 8 across the 10 mm diameter), default %(default)s")
-    parser.add_argument("--design-points", type=int, default=40,
+    parser.add_argument("--design-points", type=positive_int, default=40,
                         help="Latin hypercube size, default %(default)s")
-    parser.add_argument("--refine-rounds", type=int, default=2,
+    parser.add_argument("--refine-rounds", type=non_negative_int, default=2,
                         help="refinement rounds around the optimum, default %(default)s")
-    parser.add_argument("--refine-points", type=int, default=6,
+    parser.add_argument("--refine-points", type=positive_int, default=6,
                         help="points per refinement round, default %(default)s")
-    parser.add_argument("--packings", type=int, default=4,
+    parser.add_argument("--packings", type=positive_int, default=4,
                         help="packing seeds the design cycles through, default %(default)s")
-    parser.add_argument("--validation-seeds", type=int, default=3,
+    parser.add_argument("--validation-seeds", type=positive_int, default=3,
                         help="fresh packing seeds of the validation runs, default %(default)s")
-    parser.add_argument("--validation-rounds", type=int, default=2,
+    parser.add_argument("--validation-rounds", type=positive_int, default=2,
                         help="validations at most: after one that misses a target its runs "
                         "join the design and the optimum is refitted, default %(default)s")
-    parser.add_argument("--seed", type=int, default=0, help="design seed, default %(default)s")
+    parser.add_argument("--seed", type=non_negative_int, default=0,
+                        help="design seed, default %(default)s")
     parser.add_argument("--scheduler", choices=("local", "slurm", "serial"), default="local",
                         help="Dask LocalCluster (default), SLURM via dask-jobqueue, or serial")
-    parser.add_argument("--workers", type=int, default=None,
+    parser.add_argument("--workers", type=positive_int, default=None,
                         help="local worker processes (default: cores)")
     parser.set_defaults(func=run)
     return parser

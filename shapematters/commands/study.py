@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 
+from shapematters.commands import positive_int
 from shapematters.data import DEFAULT_MATERIAL
 
 
@@ -37,7 +38,7 @@ def register(subparsers) -> argparse.ArgumentParser:
     parser.add_argument("--material", default=DEFAULT_MATERIAL,
                         help="rock material: a name or a TOML file, default %(default)s")
     parser.add_argument("--scheduler", choices=("local", "slurm", "serial"), default="local")
-    parser.add_argument("--workers", type=int, default=None,
+    parser.add_argument("--workers", type=positive_int, default=None,
                         help="local worker processes (default: cores)")
     parser.set_defaults(func=run)
     return parser

@@ -17,10 +17,10 @@ from pathlib import Path
 if __name__ == "__main__":  # run as a script: the suite's sys.path
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from faults import cases_campaign, cases_inputs  # noqa: E402
+from faults import cases_campaign, cases_inputs, cases_other  # noqa: E402
 from faults.harness import OUTCOMES, run_case  # noqa: E402
 
-CASES = cases_inputs.CASES + cases_campaign.CASES
+CASES = cases_inputs.CASES + cases_campaign.CASES + cases_other.CASES
 
 
 def figures(outcomes: list[str]) -> dict[str, int]:
