@@ -16,8 +16,10 @@ import numpy as np
 
 #: The toy campaign's command line (relative paths: every case folder has the same layout).
 TOY_RUN = ["run", "--specimen-dir", "specs", "--out", "camp", "--backends", "toy",
+           "--replicates", "1",
            "--scheduler", "serial", "--particles-across", "4"]
-PAPER = ["paper", "--data", "data", "--backend", "toy", "--particles-across", "4",
+PAPER = ["paper", "--data", "data", "--backend", "toy", "--replicates", "1",
+         "--particles-across", "4",
          "--scheduler", "serial", "--skip-report"]
 MATERIAL_TOML = """
 [{name}]

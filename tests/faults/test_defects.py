@@ -66,7 +66,7 @@ def test_identical_campaigns_write_identical_cubes(tmp_path, monkeypatch):
         root = tmp_path / name
         toy_library(root)
         monkeypatch.chdir(root)  # the same relative paths in both campaigns
-        campaign = Campaign("camp", CampaignConfig(specimen_dir="specs",
+        campaign = Campaign("camp", CampaignConfig(specimen_dir="specs", replicates=1,
                                                    backends=("jittertoy",)))
         campaign.run(scheduler="serial")
         cubes.append(cube.read_cube(campaign.build_cube()))
@@ -115,7 +115,7 @@ def test_a_campaign_directory_is_locked_and_released(tmp_path, monkeypatch):
     refused campaign in a new directory leaves no directory behind (defect 10)."""
     monkeypatch.setitem(backends.REGISTRY, "toy", "toy_backend:ToyBackend")
     toy_library(tmp_path)
-    config = CampaignConfig(specimen_dir=str(tmp_path / "specs"), backends=("toy",))
+    config = CampaignConfig(specimen_dir=str(tmp_path / "specs"), backends=("toy",), replicates=1)
     first, second = Campaign(tmp_path / "camp", config), Campaign(tmp_path / "camp", config)
     with first.locked():
         assert (tmp_path / "camp" / "campaign.lock").read_text().strip().isdigit()

@@ -26,9 +26,11 @@ RNG = np.random.default_rng(15)
 INTERRUPTED = "shapematters: interrupted; finished work is saved, rerun the same command to resume"
 
 #: (stage, the command's extra options, its preludes, window of the delay in s)
-TOY = ["run", "--specimen-dir", "specs", "--out", "camp", "--backends", "toy", "--scheduler",
+TOY = ["run", "--specimen-dir", "specs", "--out", "camp", "--backends", "toy", "--replicates", "1",
+       "--scheduler",
        "serial"]
 NUMBA = ["run", "--specimen-dir", "specs", "--out", "camp", "--backends", "numba",
+         "--replicates", "1",
          "--scheduler", "serial", "--particles-across", "5", "--modes", "static"]
 STAGES = {
     "packing": (TOY + ["--particles-across", "8"], 2.0),
@@ -119,6 +121,7 @@ def test_a_signal_loses_nothing_and_the_rerun_finishes_identically(stage, sig, d
 
 
 SLOW = ["run", "--specimen-dir", "specs", "--out", "camp", "--backends", "slowtoy",
+        "--replicates", "1",
         "--scheduler", "serial", "--particles-across", "4"]
 
 

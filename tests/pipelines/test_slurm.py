@@ -148,7 +148,8 @@ def _campaign(**kw) -> Campaign:
     """The campaign of the working directory's ``specs``, in ``camp`` (relative paths, so
     that two campaigns in two folders record the same configuration; a SLURM job starts
     in the folder it was submitted from)."""
-    return Campaign("camp", CampaignConfig(specimen_dir="specs", backends=("slowtoy",), **kw))
+    return Campaign("camp", CampaignConfig(specimen_dir="specs", backends=("slowtoy",),
+                                           replicates=1, **kw))
 
 
 def _cancel_a_job_mid_run(env, logs: Path, runs: Path, cancelled: list, stop: threading.Event):
