@@ -15,6 +15,7 @@ from faults.fixtures import (
     toy_library,
 )
 from faults.harness import Case
+from shapematters.data import DEFAULT_MATERIAL
 
 #: What a toy campaign may (re)write.
 CAMPAIGN_OUTPUTS = ("camp/*", "camp/*/*", "camp/*/*/*", "camp/*/*/*/*")
@@ -282,7 +283,7 @@ def _paper_material_used(root: Path, run) -> str | None:
 def _paper_edited_material(root: Path) -> list[str]:
     template("paper_done", root)
     (root / "data" / "materials.toml").write_text(
-        MATERIAL_TOML.format(name="siltstone_placeholder", e=40e9))
+        MATERIAL_TOML.format(name=DEFAULT_MATERIAL, e=40e9))  # the default, edited
     return _paper()
 
 
