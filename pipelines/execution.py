@@ -163,7 +163,8 @@ def dask_client(scheduler: str, n_workers: int | None, slurm_options: dict | Non
         # errors in the log (its shutdown chatter after a Ctrl-C is not ours to show).
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                dashboard_address=None, scheduler_kwargs={"dashboard": False},
-                               silence_logs=logging.ERROR, env={"NUMBA_NUM_THREADS": "1"})
+                               silence_logs=logging.ERROR, env={"NUMBA_NUM_THREADS": "1"},
+                               preload=[__name__])  # dask_setup: Ctrl-C is the client's
     else:
         cluster = slurm_cluster(**(slurm_options or {}))
         try:
@@ -176,6 +177,19 @@ def dask_client(scheduler: str, n_workers: int | None, slurm_options: dict | Non
         jobs = n_workers or 1
         cluster.adapt(minimum_jobs=jobs, maximum_jobs=jobs)
     return Client(cluster), cluster
+
+
+def dask_setup(worker) -> None:
+    """Dask's preload hook, run in each ``LocalCluster`` worker process as it starts.
+
+    A terminal's Ctrl-C reaches every process of the job.  The client answers it (it
+    stops the cluster, keeps the finished run files and prints one line); a worker that
+    took it too would die with a traceback of its own, printed to the same terminal.  So a
+    worker ignores SIGINT and is stopped by the client's shutdown instead.
+    """
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def slurm_cluster(cores: int = 1, memory: str = "4GB", walltime: str = "04:00:00",

@@ -1,6 +1,8 @@
 """The toy backend, slowed down: each run sleeps, so that a signal or a second process can
-arrive while it runs.  ``SHAPEMATTERS_SLOW_TOY_S`` sets the sleep (default 1 s); every run
-prints ``MARK stepping <specimen> <mode>`` to stderr as it starts."""
+arrive while it runs.  ``SHAPEMATTERS_SLOW_TOY_S`` sets the sleep (default 1 s);
+``SHAPEMATTERS_SLOW_TOY_HOLD=1`` holds every run until its process is stopped, so that a
+test's signal or second process meets a run in progress however slowly the machine goes.
+Every run prints ``MARK stepping <specimen> <mode>`` to stderr as it starts."""
 
 import os
 import sys
@@ -15,6 +17,9 @@ class SlowToyBackend(ToyBackend):
 
     def _curve(self, specimen, mode):
         print(f"MARK stepping {specimen.name} {mode}", file=sys.stderr, flush=True)
+        if os.environ.get("SHAPEMATTERS_SLOW_TOY_HOLD") == "1":
+            while True:  # until a signal stops the process (short sleeps: any thread)
+                time.sleep(0.1)
         time.sleep(float(os.environ.get("SHAPEMATTERS_SLOW_TOY_S", "1")))
         return super()._curve(specimen, mode)
 

@@ -97,7 +97,9 @@ def test_a_signal_loses_nothing_and_the_rerun_finishes_identically(stage, sig, d
                                                                     references):
     _library(tmp_path, stage)
     argv = STAGES[stage][0]
-    env = {"SHAPEMATTERS_FAULT_PAUSE_S": "1.5"}
+    # a cube write pauses (a slow disk) until the signal, which so lands inside it however
+    # slowly the machine goes; the other stages' cube writes pause 1.5 s
+    env = {"SHAPEMATTERS_FAULT_PAUSE_S": "600" if stage == "cube" else "1.5"}
     if stage == "cube":  # a finished campaign whose cube is being rewritten
         assert signals.run(argv, tmp_path).status == 0
         (tmp_path / "camp" / "cube.nc").unlink()
@@ -134,14 +136,14 @@ def test_two_processes_on_one_campaign_directory(tmp_path):
     shutil.copytree(tmp_path / "specs", reference / "specs")
     shutil.copytree(tmp_path / "camp", reference / "camp")
     assert signals.run(SLOW, reference, env={"SHAPEMATTERS_SLOW_TOY_S": "0"}).status == 0
-    env = {"SHAPEMATTERS_SLOW_TOY_S": "3"}
-    first = signals.start(SLOW, tmp_path, env=env)
+    hold = {"SHAPEMATTERS_SLOW_TOY_HOLD": "1"}  # the first runs until it is killed
+    first = signals.start(SLOW, tmp_path, env=hold)
     readers = [signals._Reader(first.stdout, None), signals._Reader(first.stderr, "stepping")]
     for reader in readers:
         reader.start()
     assert signals._wait_for_mark(first, readers[1], 600), \
         f"the first process never started a run: {''.join(readers[1].lines)[-500:]}"
-    second = signals.run(SLOW, tmp_path, env=env)
+    second = signals.run(SLOW, tmp_path, env=hold)
     assert second.status == 1
     assert second.err.strip().splitlines() == [
         f"shapematters: error: camp is in use by another shapematters process (pid {first.pid});"
@@ -158,11 +160,12 @@ def test_two_processes_on_one_campaign_directory(tmp_path):
 @pytest.mark.slow
 def test_ctrl_c_on_a_local_dask_cluster_is_one_line(tmp_path):
     """Ctrl-C in a terminal reaches every process of the job: the client and the Dask
-    workers.  One line, exit 130, no temporary file, and the rerun finishes the cube."""
+    workers.  One line, exit 130, no temporary file, and the rerun finishes the cube.  The
+    runs hold until the signal, so it meets them running however slowly the machine goes."""
     toy_library(tmp_path)
     argv = [*SLOW[:-4], "--scheduler", "local", "--workers", "2", "--particles-across", "4"]
     hit = signals.interrupt(argv, tmp_path, "stepping", 1.0, signal.SIGINT, group=True,
-                            env={"SHAPEMATTERS_SLOW_TOY_S": "3"})
+                            env={"SHAPEMATTERS_SLOW_TOY_HOLD": "1"})
     assert hit.marked and hit.status == 130, hit.err
     assert answer(hit.err) == [INTERRUPTED]
     assert signals.leftovers(tmp_path) == [] and signals.unreadable_outputs(tmp_path) == []
