@@ -23,6 +23,7 @@ import xarray as xr
 from shapematters import cube as cube_io
 from shapematters import schema
 from shapematters.errors import InputError
+from shapematters.report.display import literal
 
 #: Damage-figure specimens (the paper's Figures 5 and 6).
 DAMAGE_SPECIMENS = ("rock_004", "rock_011", "rock_019")
@@ -427,7 +428,7 @@ def damage_text(mode: str, backend: str | None = None, specimens=DAMAGE_SPECIMEN
     labels = ", ".join(runs[0].labels)
     moved = "their recorded positions" if runs[0].positions_mm is not None else \
         "the packing's initial positions (the run files store bond strains, not positions)"
-    return (f"{mode.capitalize()} loading of {', '.join(r.specimen for r in runs)}: the "
+    return (f"{mode.capitalize()} loading of {', '.join(literal(r.specimen) for r in runs)}: the "
             f"snapshots {labels}, drawn at {moved}; the last row colours each particle by "
             "the fragment it belongs to once the bonds broken at the end are removed.")
 
@@ -483,7 +484,7 @@ def specimens_text() -> str:
     counts = ", ".join(f"{n} {kind.replace('_', ' ')}{'s' if n > 1 else ''}"
                        for kind, n in kinds.value_counts().sort_index().items())
     ref = context().reference
-    disk = f" (the reference disk is {ref})" if ref else ""
+    disk = f" (the reference disk is {literal(ref)})" if ref else ""
     n_desc = sum(1 for v in cube.data_vars if str(v).startswith("descriptor_"))
     kept = len(analysis().descriptors)
     return (f"{cube.sizes['specimen']} specimens: {counts}{disk}, each in its most stable "

@@ -15,6 +15,7 @@ import functools
 import pandas as pd
 
 from shapematters.report import artifacts as A
+from shapematters.report.display import literal
 
 #: The descriptor sets the section compares, by the label its tables use.
 SETS = {"the paper's seven": "paper", "our screen": "screen"}
@@ -47,7 +48,7 @@ def summary_text(descriptor_set: str = "screen") -> str:
     seeds = f"{ev.n_replicates} packing seeds each" if ev.n_replicates > 1 else \
         "one packing each"
     return (f"Each quantitative statement of the paper is checked on this cube "
-            f"({A.default_backend()} engine, {ev.n_specimens} specimens, {seeds}; "
+            f"({literal(A.default_backend())} engine, {ev.n_specimens} specimens, {seeds}; "
             f"the stepwise models choose among {len(ev.candidates)} descriptors, our screen's "
             f"set).  Ours is the full-sample value; its uncertainty is the 95 % interval over "
             f"{ev.n_resamples} resamples of specimens and packing seeds.  A number is "
@@ -129,12 +130,13 @@ def engine_evidences() -> dict:
 def engines_text() -> str:
     evs = engine_evidences()
     if len(evs) < 2:
-        return (f"Only the {next(iter(evs))} engine's runs are at hand; the verdicts per engine "
-                "and their rank agreement need the other engines' results (the document's "
-                "`engine_cubes` parameter).")
-    return (f"The same claims on the runs of {len(evs)} engines ({', '.join(evs)}), on the "
-            "same packings, and the Spearman rank correlation of each engine's F_f and K_a "
-            f"across specimens with {A.default_backend()}'s:")
+        return (f"Only the {literal(next(iter(evs)))} engine's runs are at hand; the verdicts "
+                "per engine and their rank agreement need the other engines' results (the "
+                "document's `engine_cubes` parameter).")
+    return (f"The same claims on the runs of {len(evs)} engines "
+            f"({', '.join(map(literal, evs))}), on the same packings, and the Spearman rank "
+            "correlation of each engine's F_f and K_a "
+            f"across specimens with {literal(A.default_backend())}'s:")
 
 
 def engines_table() -> pd.DataFrame:
@@ -179,9 +181,9 @@ def committed_runs_text() -> str:
     if runs.empty:
         return ("No engine comparison runs are at hand (the document's `crossval` parameter "
                 "names `shapematters crossval` tables).")
-    engines = sorted(set(runs["backend"]) - set(runs["reference"]))
-    reference = ", ".join(sorted(set(runs["reference"])))
-    specimens = sorted(set(runs["specimen"]))
+    engines = [literal(e) for e in sorted(set(runs["backend"]) - set(runs["reference"]))]
+    reference = ", ".join(literal(r) for r in sorted(set(runs["reference"])))
+    specimens = [literal(s) for s in sorted(set(runs["specimen"]))]
     return (f"The committed engine comparison runs ({', '.join(engines)} against "
             f"{reference}; {len(specimens)} specimens: {', '.join(specimens)}) are too few "
             f"specimens for the claims, which need the whole library; they show how far each "

@@ -3,6 +3,10 @@
 from __future__ import annotations
 
 import io
+import re
+
+#: ASCII punctuation: every character Pandoc's markdown lets a backslash escape.
+_PUNCTUATION = re.compile(r"([!-/:-@\[-`{-~])")
 
 
 def figure_png(fig, dpi: int = 150) -> bytes:
@@ -27,10 +31,28 @@ def show_figure(fig, dpi: int = 150) -> None:
 COLUMN_DASHES = (10, 40)
 
 
+def literal(text) -> str:
+    """``text`` as literal markdown: its punctuation backslash-escaped, so that a string
+    from a cube (a specimen, engine or material name, a reason) is shown as it is, never
+    read as emphasis, a link, an image to embed, a cross-reference or a table's border."""
+    return _PUNCTUATION.sub(r"\\\1", str(text))
+
+
+def _literal_cells(frame):
+    """``frame`` with its text cells and column names as :func:`literal` markdown."""
+    frame = frame.astype(object)
+    for column in frame.columns:
+        frame[column] = [literal(v) if isinstance(v, str) else v for v in frame[column]]
+    frame.columns = [literal(c) if isinstance(c, str) else c for c in frame.columns]
+    return frame
+
+
 def table_markdown(df, floatfmt: str = ".3g", index: bool = False) -> str:
     """A DataFrame as a Pandoc pipe table: no index unless asked, missing values as "–",
-    column widths from the cells (:data:`COLUMN_DASHES`), not from the headers."""
+    column widths from the cells (:data:`COLUMN_DASHES`), not from the headers.  Text is
+    shown literally (:func:`literal`): the cells, the index and the column names."""
     frame = df.rename_axis(df.index.name or "").reset_index() if index else df
+    frame = _literal_cells(frame)
     cells = frame.astype(object).where(frame.notna(), None)
     text = cells.to_markdown(index=False, floatfmt=floatfmt, missingval="–")
     lines = text.splitlines()
@@ -55,7 +77,8 @@ def show_table(df, floatfmt: str = ".3g", index: bool = False) -> None:
 
 
 def show_text(markdown: str) -> None:
-    """Display generated prose (numbers computed, never typed)."""
+    """Display generated prose (numbers computed, never typed); a string from a cube in it
+    is :func:`literal`."""
     from IPython.display import Markdown, display
 
     display(Markdown(markdown))

@@ -30,12 +30,19 @@ and table is one function of the results cube.
 from __future__ import annotations
 
 import base64
+import contextlib
 import datetime as _dt
 import os
 import re
 from pathlib import Path
 
 from shapematters.errors import InputError
+
+#: Pandoc's reader: markdown without raw HTML or raw TeX, so that nothing in a report (a
+#: string from a cube included) reaches the HTML or the PDF as markup of its own.
+MARKDOWN_READER = "markdown-raw_html-raw_tex-raw_attribute"
+#: Terminal colour codes (the kernel colours the traceback a failed cell reports).
+ANSI_ESCAPE = re.compile(r"\x1b\[[0-9;]*[A-Za-z]")
 
 #: The PDF's fixed creation date (reproducible bytes).
 PDF_TIMESTAMP = int(_dt.datetime(2026, 1, 1, tzinfo=_dt.UTC).timestamp())
@@ -45,7 +52,7 @@ REPORT = Path(__file__).with_name("shape-matters.qmd")
 KERNEL_STARTUP_S = 600
 #: Cross-reference kinds: label prefix -> (caption option, the word Quarto uses).
 CROSSREF = {"fig": ("fig-cap", "Figure"), "tbl": ("tbl-cap", "Table")}
-_REFERENCE = re.compile(r"(?<![\w@])@((?:fig|tbl)-[\w-]+)")
+_REFERENCE = re.compile(r"(?<![\w@\\])@((?:fig|tbl)-[\w-]+)")  # not an escaped \@
 
 
 def _front_matter(text: str) -> tuple[dict, str]:
@@ -184,10 +191,13 @@ def render(qmd: str | os.PathLike = REPORT, out_dir: str | os.PathLike = "report
     import jupytext
     import nbclient
 
+    from shapematters.io import check_output_folder, write_text_atomic
+
     qmd = Path(qmd)
     if not qmd.exists():
         raise InputError(f"report source {qmd} not found")
-    out_dir = Path(out_dir).resolve()
+    out_dir = check_output_folder(out_dir).resolve()
+    made = not out_dir.exists()
     out_dir.mkdir(parents=True, exist_ok=True)
     execute_dir, _ = project_settings(qmd)
     meta, body = _front_matter(qmd.read_text(encoding="utf-8"))
@@ -202,13 +212,16 @@ def render(qmd: str | os.PathLike = REPORT, out_dir: str | os.PathLike = "report
                                          resources={"metadata": {"path": str(execute_dir)}})
         client.execute()
     except nbclient.exceptions.CellExecutionError as err:
-        text = re.sub(r"\x1b\[[0-9;]*m", "", str(err)).strip()  # the kernel's colours
-        first = text.splitlines()[-1] if text else "cell failed"
-        raise InputError(f"the report failed while executing: {first}") from None
+        text = ANSI_ESCAPE.sub("", str(err)).strip()
+        last = text.splitlines()[-1] if text else "cell failed"
+        if made:  # a failed report leaves no empty folder behind
+            with contextlib.suppress(OSError):
+                out_dir.rmdir()
+        raise InputError(f"the report failed while executing: {last}") from None
     echo_default = bool(meta.get("execute", {}).get("echo", False))
     markdown = notebook_to_markdown(notebook, out_dir, echo_default)
     md_path = out_dir / f"{qmd.stem}.md"
-    md_path.write_text(markdown, encoding="utf-8")
+    write_text_atomic(md_path, markdown)
     return {"md": md_path, **_convert(markdown, meta, qmd.stem, out_dir, formats)}
 
 
@@ -227,12 +240,13 @@ def _convert(markdown: str, meta: dict, stem: str, out_dir: Path, formats) -> di
     if "html" in formats:
         target = out_dir / f"{stem}.html"
         with atomic_path(target) as tmp:
-            pypandoc.convert_text(markdown, "html5", format="markdown", outputfile=str(tmp),
+            pypandoc.convert_text(markdown, "html5", format=MARKDOWN_READER,
+                                  outputfile=str(tmp),
                                   extra_args=["--standalone", "--embed-resources", *extra])
         written["html"] = target
     if "pdf" in formats:
         typ = out_dir / f"{stem}.typ"
-        pypandoc.convert_text(typst_captions(markdown), "typst", format="markdown",
+        pypandoc.convert_text(typst_captions(markdown), "typst", format=MARKDOWN_READER,
                               outputfile=str(typ),
                               extra_args=["--standalone", *extra,
                                           f"--variable=header-includes:{TYPST_HEADER}"])

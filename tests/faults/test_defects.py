@@ -30,20 +30,15 @@ ELSEWHERE = {
         "test_a_signal_loses_nothing_and_the_rerun_finishes_identically"],
     4: ["tests/faults/test_defects.py::test_a_failed_table_write_leaves_the_old_pair_whole"],
     10: ["tests/faults/test_defects.py::test_a_campaign_directory_is_locked_and_released"],
+    12: ["tests/report/test_escaping.py::test_strings_from_a_cube_reach_the_html_as_text",
+         "tests/report/test_escaping.py::test_a_table_cell_is_literal_markdown"],
     13: ["tests/faults/test_defects.py::test_identical_campaigns_write_identical_cubes"],
-}
-
-
-#: Defects of issue 15 fixed outside this package's reliability work, with the reason.
-NOT_HERE = {
-    12: "the HTML report's escaping lives in report/ (render.py, display.py), the report "
-        "engineer's; the fix waits on the reliability branch",
 }
 
 
 def test_every_listed_defect_has_a_regression_test():
     covered = {d for case in CASES for d in case.defects} | set(ELSEWHERE)
-    assert covered == set(range(1, 15)) - set(NOT_HERE)
+    assert covered == set(range(1, 15))
     root = Path(__file__).resolve().parents[2]
     for tests in ELSEWHERE.values():
         for test in tests:

@@ -9,6 +9,15 @@ from shapematters.analysis.synthetic import synthetic_table
 from shapematters.backends.result import Result
 from shapematters.report.render import render_cube
 
+
+def shown(markdown: str) -> str:
+    """The text as the reader sees it: the markdown's backslash escapes removed (table cells
+    and names from the cube are escaped, ``report.display.literal``)."""
+    import re
+
+    return re.sub(r"\\([!-/:-@\[-`{-~])", r"\1", markdown)
+
+
 H0_MM = 10.0
 
 
@@ -54,7 +63,7 @@ def test_paper_report_renders_from_a_cube(planted_cube, tmp_path):
     written = render_cube(path, tmp_path / "report", crossval=[], resamples=50)
     assert written["html"].stat().st_size > 50_000  # figures embedded
     assert written["pdf"].read_bytes().startswith(b"%PDF")
-    markdown = written["md"].read_text()
+    markdown = shown(written["md"].read_text())
     # figures and tables numbered once each, in order, as Quarto numbers them
     for kind in ("Figure", "Table"):
         numbers = [int(n) for n in re.findall(rf"^(?:!\[|: ){kind} (\d+):", markdown, re.M)]
@@ -98,4 +107,4 @@ def test_committed_engine_runs_are_tabulated_with_their_rank_agreement(planted_c
     assert esys["F_f vs reference (%)"] == pytest.approx(0.0869, abs=1e-3)  # the CSV's 0.09 %
     ranks = C.committed_rank_table()
     assert set(ranks["n"]) == {3} and set(ranks["rho >= 0.8"]) == {"too few specimens"}
-    assert "3 specimens: rock_004, rock_011, rock_019" in C.committed_runs_text()
+    assert "3 specimens: rock_004, rock_011, rock_019" in shown(C.committed_runs_text())

@@ -58,7 +58,7 @@ def test_render_html_and_reproducible_pdf(tmp_path):
     assert "the figure is [Figure 1](#fig-check) and the table [Table 1](#tbl-check)" \
         in markdown
     # the index on request; a missing value as a dash
-    assert re.search(r"^\| rock_002 \| +– +\|$", markdown, re.M)
+    assert re.search(r"^\| rock\\_002 \| +– +\|$", markdown, re.M)  # text cells escaped
     assert "The label is typed in the document." in markdown
     typ = (tmp_path / "a" / "check.typ").read_text()
     # Typst numbers its figures itself; a long table may break across pages
@@ -74,8 +74,7 @@ def test_failing_cell_is_one_line_error_and_no_output(tmp_path):
     with pytest.raises(InputError, match="no cube") as err:
         render(source, tmp_path / "out")
     assert "\n" not in str(err.value)
-    assert not (tmp_path / "out" / "bad.html").exists()
-    assert not (tmp_path / "out" / "bad.pdf").exists()
+    assert not (tmp_path / "out").exists()  # no empty output folder either
 
 
 def test_parameters_are_set_after_the_parameters_cell(tmp_path):
