@@ -62,9 +62,10 @@ def test_strings_from_a_cube_reach_the_html_as_text(tmp_path):
     assert "<a " not in body and "<img" not in body
     assert "<strong>" not in body and "<b>" not in body and "<i>" not in body
     # shown as written, each in one table cell (the | did not split the reason's cell)
-    cells = [html_module.unescape(c) for c in re.findall(r"<td[^>]*>(.*?)</td>", body, re.S)]
+    cells = [" ".join(html_module.unescape(c).split())  # Pandoc wraps long lines
+             for c in re.findall(r"<td[^>]*>(.*?)</td>", body, re.S)]
     assert HOSTILE_NAME in cells and "<i>engine</i>" in cells and HOSTILE_REASON in cells
-    text = html_module.unescape(body)
+    text = " ".join(html_module.unescape(body).split())
     assert "Raw HTML in prose stays text: <b>raw</b> <script>alert(2)</script>" in text
 
 
