@@ -21,6 +21,7 @@ import numpy as np
 import pandas as pd
 
 from shapematters.report import artifacts as A
+from shapematters.report.display import code_span, literal
 
 #: Where ``shapematters calibrate`` writes by default (one folder per material), relative to
 #: the directory the report runs in.
@@ -98,10 +99,10 @@ def summary_text() -> str:
     name, _ = cube_material()
     found = calibration()
     if found is None:
-        return (f"The cube's runs used the material `{name}`, which has no calibration at "
-                f"`{calibration_dir()}`: its forces are those of stated placeholder values, "
-                "not of a rock. `shapematters calibrate` fits the bond parameters to a rock's "
-                "UCS, Brazilian strength and Young's modulus.")
+        return (f"The cube's runs used the material {code_span(name)}, which has no "
+                f"calibration at {code_span(calibration_dir())}: its forces are those of "
+                "stated placeholder values, not of a rock. `shapematters calibrate` fits the "
+                "bond parameters to a rock's UCS, Brazilian strength and Young's modulus.")
     record = found["record"]
     targets = record["targets"]
     achieved = record["achieved"]
@@ -113,8 +114,8 @@ def summary_text() -> str:
            if record["targets_met"] else "the targets are not all met within ")
     same = ("" if _matches_cube(found) else " **The cube's material values differ from "
             "this calibration's: the cube was run on another version of the material.**")
-    return (f"The cube's runs used `{name}`, calibrated by `shapematters calibrate` on "
-            f"assumed targets ({targets['source']}). The design ran "
+    return (f"The cube's runs used {code_span(name)}, calibrated by `shapematters calibrate` "
+            f"on assumed targets ({literal(targets['source'])}). The design ran "
             f"{record['design_points']} points of UCS (D{g.ucs_diameter_mm:g} × "
             f"H{g.ucs_height_mm:g} mm cylinder) and Brazilian (D{g.disk_diameter_mm:g} × "
             f"t{g.disk_thickness_mm:g} mm disk) tests at {across:.0f} particles across the "

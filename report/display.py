@@ -38,6 +38,16 @@ def literal(text) -> str:
     return _PUNCTUATION.sub(r"\\\1", str(text))
 
 
+def code_span(text) -> str:
+    """``text`` as a markdown code span that shows it as written, whatever it holds: the
+    fence is one backtick longer than the longest run of backticks inside, and whitespace
+    runs (a line break, a blank line that would end the span) become one space."""
+    text = " ".join(str(text).split())
+    fence = "`" * (max((len(run) for run in re.findall("`+", text)), default=0) + 1)
+    pad = " " if text.startswith("`") or text.endswith("`") else ""
+    return f"{fence}{pad}{text}{pad}{fence}"
+
+
 def _literal_cells(frame):
     """``frame`` with its text cells and column names as :func:`literal` markdown."""
     frame = frame.astype(object)

@@ -83,3 +83,30 @@ def test_a_table_cell_is_literal_markdown():
     plain = pypandoc.convert_text(markdown, "plain", format=MARKDOWN_READER,
                                   extra_args=["--columns=10000"])
     assert plain.count(text) == 2  # the index and the cell, each whole
+
+
+#: A material name whose backticks would end a one-backtick code span and free a link.
+HOSTILE_MATERIAL = "rock` [click](javascript:alert(1)) ``x"
+
+
+def test_the_cubes_material_name_is_shown_as_written(tmp_path, monkeypatch):
+    """The calibration section names the cube's material (and its folder) in code spans;
+    a name holding backticks cannot end one early and turn what follows into markup."""
+    import html as html_module
+
+    import pypandoc
+
+    from shapematters.report import calibration as M
+    from shapematters.report.render import MARKDOWN_READER
+
+    monkeypatch.setattr(M, "cube_material", lambda: (HOSTILE_MATERIAL, {}))
+    M.use(tmp_path / "nothing-here")
+    try:
+        text = M.summary_text()
+    finally:
+        M.use(None)
+    html = pypandoc.convert_text(text, "html5", format=MARKDOWN_READER)
+    assert "<a " not in html
+    spans = [html_module.unescape(c) for c in re.findall(r"<code>(.*?)</code>", html, re.S)]
+    assert HOSTILE_MATERIAL in spans
+    assert str(tmp_path / "nothing-here" / HOSTILE_MATERIAL) in spans
