@@ -26,8 +26,6 @@ SETS = ("screen", "paper")
 
 
 def main(cube: Path, out: Path) -> dict:
-    from shapematters.analysis.verdicts import Verdict
-
     A.use(cube)
     ds = A.load_cube()
     config = json.loads(ds.attrs.get("campaign_json", "{}"))
@@ -41,8 +39,7 @@ def main(cube: Path, out: Path) -> dict:
         write_text_atomic(out / f"paper_checked_{name}.csv", claims.to_csv(index=False))
         write_text_atomic(out / f"paper_checked_conclusions_{name}.csv",
                           C.conclusions_table(name).to_csv(index=False))
-        record["tally"][name] = {v.value: int((claims["verdict"] == v.value).sum())
-                                 for v in Verdict}
+        record["tally"][name] = C.tally(name)
     write_text_atomic(out / "paper_checked.json", json.dumps(record, indent=1) + "\n")
     return record
 

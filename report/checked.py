@@ -38,13 +38,21 @@ def _split(items):
     return conclusions, [c for c in items if c not in conclusions]
 
 
+def tally(descriptor_set: str = "screen") -> dict[str, int]:
+    """How many claims (the numbered conclusions apart) get each verdict, by verdict name."""
+    from shapematters.analysis.verdicts import Verdict
+
+    _, rest = _split(claims(descriptor_set))
+    return {v.value: sum(c.verdict == v for c in rest) for v in Verdict}
+
+
 def summary_text(descriptor_set: str = "screen") -> str:
     """The section's opening: what was checked, how, and the tally of verdicts."""
-    from shapematters.analysis.verdicts import SELECTION_SHARE, Verdict
+    from shapematters.analysis.verdicts import SELECTION_SHARE
 
     ev = A.evidence(descriptor_set=descriptor_set)
-    conclusions, rest = _split(claims(descriptor_set))
-    tally = ", ".join(f"{sum(c.verdict == v for c in rest)} {v.value}" for v in Verdict)
+    counts = tally(descriptor_set)
+    verdicts = ", ".join(f"{n} {name}" for name, n in counts.items())
     seeds = f"{ev.n_replicates} packing seeds each" if ev.n_replicates > 1 else \
         "one packing each"
     return (f"Each quantitative statement of the paper is checked on this cube "
@@ -55,7 +63,7 @@ def summary_text(descriptor_set: str = "screen") -> str:
             f"reproduced when the paper's value lies inside our interval, a choice when we "
             f"make it too in at least {SELECTION_SHARE:.0%} of resamples; each claim's rule "
             f"is in the docstring of its function in `shapematters.analysis.claims`.  "
-            f"Of {len(rest)} claims: {tally}.")
+            f"Of {sum(counts.values())} claims: {verdicts}.")
 
 
 def conclusions_table(descriptor_set: str = "screen") -> pd.DataFrame:

@@ -108,3 +108,30 @@ def test_committed_engine_runs_are_tabulated_with_their_rank_agreement(planted_c
     ranks = C.committed_rank_table()
     assert set(ranks["n"]) == {3} and set(ranks["rho >= 0.8"]) == {"too few specimens"}
     assert "3 specimens: rock_004, rock_011, rock_019" in shown(C.committed_runs_text())
+
+
+def test_the_verdict_record_is_the_reports_tally(planted_cube, tmp_path):
+    """benchmarks/paper_checked.py writes the report's own tables and tally: the record README
+    quotes counts the claims table's verdicts, and the section's opening states the same."""
+    import importlib.util
+    import json
+    from pathlib import Path
+
+    from shapematters.report import artifacts as A
+    from shapematters.report import checked as C
+
+    script = Path(__file__).parents[2] / "benchmarks" / "paper_checked.py"
+    spec = importlib.util.spec_from_file_location("paper_checked", script)
+    paper_checked = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(paper_checked)
+    record = paper_checked.main(planted_cube[0], tmp_path)
+    assert record == json.loads((tmp_path / "paper_checked.json").read_text())
+    for name in ("screen", "paper"):
+        table = pd.read_csv(tmp_path / f"paper_checked_{name}.csv")
+        assert record["tally"][name] == {v: int((table["verdict"] == v).sum())
+                                         for v in record["tally"][name]}
+        assert sum(record["tally"][name].values()) == len(table)
+    A.use(planted_cube[0])
+    counts = ", ".join(f"{n} {v}" for v, n in record["tally"]["screen"].items())
+    assert f"Of {len(pd.read_csv(tmp_path / 'paper_checked_screen.csv'))} claims: {counts}." \
+        in C.summary_text()
