@@ -96,6 +96,58 @@ def _stages(lines: list[tuple[float, str]]) -> dict:
     return out
 
 
+def run_costs(campaign: Path) -> "pd.DataFrame":
+    """One row per run file of a finished campaign: its size, steps, CPU and wall time, how it
+    ended, its quality gate and F_f, from the run file's own provenance and quality."""
+    import pandas as pd
+
+    from shapematters import cube
+
+    rows = []
+    for path in sorted(campaign.glob("runs/*/*/*.nc")):
+        run = cube.read_run(path)
+        rows.append({"specimen": run.specimen, "mode": run.mode, "backend": run.backend,
+                     "replicate": int(run.provenance.get("replicate", 0)),
+                     "n_particles": run.provenance.get("n_particles"),
+                     "steps": run.provenance.get("steps"),
+                     "cpu_s": round(float(run.provenance.get("cpu_time_s", float("nan"))), 1),
+                     "wall_s": round(float(run.provenance.get("wall_time_s", float("nan"))), 1),
+                     "stop_reason": run.provenance.get("stop_reason", ""),
+                     "gate": run.quality.get("gate", ""),
+                     "peak_force_kN": round(float(run.peak_force_kN), 4)})
+    return pd.DataFrame(rows)
+
+
+def cost_summary(runs: "pd.DataFrame") -> dict:
+    """The campaign's engine cost: total CPU, and per mode the range of CPU s and steps, how
+    the runs ended and how many passed the quality gate."""
+    out = {"engine_cpu_s": round(float(runs["cpu_s"].sum()), 1), "modes": {}}
+    for mode, group in runs.groupby("mode"):
+        out["modes"][mode] = {
+            "runs": len(group), "cpu_s": [float(group.cpu_s.min()), float(group.cpu_s.max())],
+            "cpu_s_total": round(float(group.cpu_s.sum()), 1),
+            "steps": [int(group.steps.min()), int(group.steps.max())],
+            "particles": [int(group.n_particles.min()), int(group.n_particles.max())],
+            "stop_reasons": group.stop_reason.value_counts().to_dict(),
+            "gate_ok": int((group.gate == "ok").sum())}
+    return out
+
+
+def tabulate(base: Path, out_name: str) -> dict:
+    """Write the run-cost table and summary of a kept bench folder's campaign (``--keep``):
+    ``<out stem>_runs.csv`` and the summary under ``"campaign"`` in ``out_name``."""
+    from shapematters.io import write_text_atomic
+
+    runs = run_costs(base / "clone" / "data" / "campaigns" / "paper")
+    stem = Path(out_name).stem
+    write_text_atomic(RESULTS / f"{stem}_runs.csv", runs.to_csv(index=False))
+    record_path = RESULTS / out_name
+    record = json.loads(record_path.read_text()) if record_path.exists() else {}
+    record["campaign"] = cost_summary(runs)
+    write_text_atomic(record_path, json.dumps(record, indent=1))
+    return record
+
+
 def main(workers: int | None, specimens: str | None, skip_report: bool, keep: str | None,
          out_name: str, quick: bool = False) -> dict:
     head = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "HEAD"], check=True,
@@ -130,6 +182,12 @@ def main(workers: int | None, specimens: str | None, skip_report: bool, keep: st
             out["job_s"], lines = _timed(cmd, clone, env, log)
             out["total_s"] = time.perf_counter() - start
             out["stages"] = _stages(lines)
+            runs = run_costs(clone / "data" / "campaigns" / "paper")
+            out["campaign"] = cost_summary(runs)
+            from shapematters.io import write_text_atomic
+
+            write_text_atomic(RESULTS / f"{Path(out_name).stem}_runs.csv",
+                              runs.to_csv(index=False))
     finally:
         if not keep:
             shutil.rmtree(base, ignore_errors=True)
@@ -156,7 +214,12 @@ def _cli() -> None:
     parser.add_argument("--keep", help="work in this folder and keep it (clone, venv, log)")
     parser.add_argument("--out", default="bench_paper.json",
                         help="results file name in benchmarks/results/")
+    parser.add_argument("--tabulate", metavar="DIR",
+                        help="only tabulate the runs of an earlier --keep DIR into --out")
     args = parser.parse_args()
+    if args.tabulate:
+        print(json.dumps(tabulate(Path(args.tabulate), args.out)["campaign"], indent=1))
+        return
     main(args.workers, args.specimens, args.skip_report, args.keep, args.out, args.quick)
 
 
