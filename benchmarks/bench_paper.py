@@ -34,6 +34,8 @@ import tempfile
 import time
 from pathlib import Path
 
+import pandas as pd
+
 sys.path.insert(0, str(Path(__file__).parent))
 from _machine import cpu_model  # noqa: E402
 
@@ -96,11 +98,9 @@ def _stages(lines: list[tuple[float, str]]) -> dict:
     return out
 
 
-def run_costs(campaign: Path) -> "pd.DataFrame":
+def run_costs(campaign: Path) -> pd.DataFrame:
     """One row per run file of a finished campaign: its size, steps, CPU and wall time, how it
     ended, its quality gate and F_f, from the run file's own provenance and quality."""
-    import pandas as pd
-
     from shapematters import cube
 
     rows = []
@@ -118,7 +118,7 @@ def run_costs(campaign: Path) -> "pd.DataFrame":
     return pd.DataFrame(rows)
 
 
-def cost_summary(runs: "pd.DataFrame") -> dict:
+def cost_summary(runs: pd.DataFrame) -> dict:
     """The campaign's engine cost: total CPU, and per mode the range of CPU s and steps, how
     the runs ended and how many passed the quality gate."""
     out = {"engine_cpu_s": round(float(runs["cpu_s"].sum()), 1), "modes": {}}
