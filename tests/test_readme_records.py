@@ -239,3 +239,85 @@ def test_the_calibration_figures_are_the_calibration_record(readme):
                   f"bond E {table['bond_youngs_modulus_Pa'] / 1e9:.1f} GPa",
                   f"cohesion {table['bond_cohesion_Pa'] / 1e6:.0f} MPa")
     assert not record["targets_met"]  # README says BTS is not met
+
+
+def spaced(n: int) -> str:
+    """README's thousands style: 1 473 401."""
+    return f"{n:,}".replace(",", " ")
+
+
+def test_the_quick_main_job_figures_are_bench_paper_quick_json(readme):
+    """README's main-job paragraph: ``paper --quick`` from a fresh clone, stage by stage, and
+    its campaign's engine cost, steps and endings, from the benchmark's record."""
+    from shapematters.data import DEFAULT_REPLICATES
+
+    record = json.loads((RESULTS / "bench_paper_quick.json").read_text())
+    assert record["command"].endswith("--quick") and record["stages"]["runs"] == 38
+    stages, campaign = record["stages"], record["campaign"]
+    static, dynamic = campaign["modes"]["static"], campaign["modes"]["dynamic"]
+    machine = record["machine"]
+    assert_quoted(readme, f"in {record['job_s'] / 60:.0f} min on 2 Dask workers",
+                  f"load average {machine['load_average_at_start'][0]:.1f} at its start and "
+                  f"{machine['load_average_at_end'][0]:.1f} at its end",
+                  f"({machine['cpu']}, {machine['cores']} cores)",
+                  f"library {stages['library_s']:.0f} s",
+                  f"descriptors {stages['descriptors_s']:.0f} s",
+                  f"campaign and cube {stages['campaign_and_cube_s'] / 60:.0f} min",
+                  f"report {stages['report_s']:.0f} s",
+                  f"{campaign['engine_cpu_s'] / 3600:.1f} CPU h of engine time",
+                  f"static runs {static['cpu_s'][0]:.0f}-{static['cpu_s'][1]:.0f} CPU s "
+                  f"({spaced(static['steps'][0])}-{spaced(static['steps'][1])} steps)",
+                  f"impacts {dynamic['cpu_s'][0]:.0f}-{dynamic['cpu_s'][1]:.0f} CPU s",
+                  f"{static['stop_reasons'].get('force_drop', 0)} of {static['runs']} static "
+                  f"runs ended by the failure rule",
+                  f"{static['gate_ok']} passed the quasi-static gate",
+                  f"about {DEFAULT_REPLICATES * campaign['engine_cpu_s'] / 3600:.1f} CPU h",
+                  f"{spaced(min(static['particles'][0], dynamic['particles'][0]))}-"
+                  f"{spaced(max(static['particles'][1], dynamic['particles'][1]))} particles")
+    runs = pd.read_csv(RESULTS / "bench_paper_quick_runs.csv")
+    assert len(runs) == 38 and runs.cpu_s.sum() == pytest.approx(campaign["engine_cpu_s"], abs=1)
+
+
+def test_the_verdict_figures_are_paper_checked_json(readme):
+    """README's verdict on the main job's cube: the tally for both descriptor sets and the
+    conclusions' verdicts, from benchmarks/paper_checked.py's record."""
+    record = json.loads((RESULTS / "paper_checked.json").read_text())
+    for name in ("screen", "paper"):
+        tally = record["tally"][name]
+        assert_quoted(readme, f"of {sum(tally.values())} claims, " + ", ".join(
+            f"{n} {verdict}" for verdict, n in tally.items()))
+    conclusions = pd.read_csv(RESULTS / "paper_checked_conclusions_screen.csv")
+    counts = conclusions["verdict"].value_counts()
+    assert_quoted(readme, "five conclusions, " + ", ".join(
+        f"{counts.get(v, 0)} {v}" for v in ("reproduced", "partly", "not reproduced")))
+    claims = pd.read_csv(RESULTS / "paper_checked_screen.csv").set_index("claim")
+
+    def ours(claim: str) -> str:
+        return str(claims.loc[claim, "ours"])
+
+    static_range = ours("F_f static range (kN)").split("–")
+    ratio_low, ratio_high = claims.loc["F_f dynamic / static ≈ 3", "95 % interval"].split("–")
+    assert_quoted(readme,
+                  f"(R2 {ours('Figure 7: R2 of F_f dynamic on sa_v')} against the paper's "
+                  f"{claims.loc['Figure 7: R2 of F_f dynamic on sa_v', 'paper']})",
+                  f"static F_f spans {float(static_range[0]):.2f}-{float(static_range[1]):.2f} kN "
+                  f"against the paper's 1.6-16.1 kN",
+                  f"is {float(ours('F_f dynamic / static ≈ 3')):.2f} (95 % interval "
+                  f"{float(ratio_low):.2f}-{float(ratio_high):.2f}) against about 3",
+                  f"R2 {ours('Figure 7: R2 of F_f static on sa_v')} against "
+                  f"{claims.loc['Figure 7: R2 of F_f static on sa_v', 'paper']}")
+    for claim in ("Figure 7: R2 of F_f dynamic on sa_v", "Figure 8: F_f dynamic on SA/V is power"):
+        assert claims.loc[claim, "verdict"] == "reproduced"
+    for claim in ("F_f dynamic / static ≈ 3", "Figure 7: dominant predictor of F_f static",
+                  "Figure 7: dominant predictor of K_a static"):
+        assert claims.loc[claim, "verdict"] == "not reproduced"
+    assert record["material"] == "siltstone" and record["particles_across"] == 12
+    assert record["replicates"] == 1 and record["engine"] == "numba"
+
+
+def test_the_report_render_time_is_bench_report_json(readme):
+    record = json.loads((RESULTS / "bench_report.json").read_text())
+    assert record["within_target"] and record["render_wall_s"] < record["target_s"]
+    assert_quoted(readme, f"{record['render_wall_s']:.1f} s wall, "
+                  f"{record['render_cpu_s']:.1f} s CPU ({record['machine']['cpu']}, load average "
+                  f"{record['machine']['load_average_1min']:.1f}) | < {record['target_s']:.0f} s")
