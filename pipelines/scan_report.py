@@ -78,9 +78,10 @@ class CubeInfo:
                  f"{self.material}, engine {self.backend}, {self.particles_across:g} "
                  f"particles across h0, shapematters {self.package_version}"]
         if self.example:
-            notes.append("this is the package's small EXAMPLE cube (a coarse run); build "
-                         "your own with `shapematters paper` (or `shapematters run` on your "
-                         "material) and pass --cube data/campaigns/paper/cube.nc")
+            notes.append("this is the package's small EXAMPLE cube (one packing per "
+                         "specimen); build your own with `shapematters paper` (or "
+                         "`shapematters run` on your material) and pass --cube "
+                         "data/campaigns/paper/cube.nc")
         if self.placeholder:
             notes.append(f"the material {self.material} is a PLACEHOLDER, not calibrated to "
                          "any rock: the values are the model's for that material, not your "
@@ -213,11 +214,12 @@ def simulated_loads(simulated: pd.DataFrame) -> pd.DataFrame:
 
 
 #: What the example cube says of itself (its ``example_note`` attribute).
-EXAMPLE_NOTE = ("The package's EXAMPLE cube: the paper job (`shapematters paper`) at a coarse "
-                "resolution, with the placeholder material, histories dropped to keep it "
-                "small.  It lets `shapematters predict` answer right after installation; for "
-                "real use build your own cube with `shapematters paper` (or `shapematters "
-                "run` with your calibrated --material) and pass it with --cube.")
+EXAMPLE_NOTE = ("The package's EXAMPLE cube: the paper job's quick look (`shapematters paper "
+                "--quick`: one packing per specimen, so each specimen's values carry the "
+                "whole packing-seed spread), histories dropped to keep it small.  It lets "
+                "`shapematters predict` answer right after installation; for real use "
+                "build your own cube with `shapematters paper` (or `shapematters run` with "
+                "your calibrated --material) and pass it with --cube.")
 
 
 def example_cube(cube):

@@ -1,5 +1,6 @@
 """A scan to strength end to end: the real stone against the packaged example cube."""
 
+import dataclasses
 import json
 import os
 import shutil
@@ -12,6 +13,7 @@ import pytest
 import trimesh
 
 from shapematters.cli import main
+from shapematters.data import DEFAULT_MATERIAL, PLACEHOLDER_MATERIAL
 from shapematters.descriptors.pointload import point_load
 from shapematters.pipelines.scan_output import OUTPUT_FILES, report_json, write_report
 from shapematters.pipelines.scan_report import example_cube_path, scan_report
@@ -29,15 +31,29 @@ def test_real_stone_gets_predictions_with_intervals(stone_report):
     table = stone_report.predictions
     assert len(table) == 8  # four outputs x two modes
     ok = table[table.status == "ok"]
-    assert len(ok) == 8
+    # the stone is about 200 mm across, the library 10 mm: its SA/V, roughness and concavity
+    # lie outside the library, and a model that extrapolates to a non-positive value says so
+    # instead of answering
+    assert {"peak_force", "strength", "modulus"} <= set(ok.output) and len(ok) >= 4
     assert (ok.lower < ok.predicted).all() and (ok.predicted < ok.upper).all()
+    refused = table[table.status != "ok"]
+    assert refused.status.str.startswith("no prediction: the model gives").all()
+    assert refused.status.str.contains("not a positive value").all()
+    assert (refused.outside_range.str.len() > 0).all() and refused.predicted.isna().all()
     assert set(table.unit) == {"kN", "MPa", "GPa"}
     assert stone_report.cube.path == str(example_cube_path())
     assert stone_report.cube.example
-    assert stone_report.cube.material == "siltstone_placeholder"
+    assert stone_report.cube.material == DEFAULT_MATERIAL
     notes = " ".join(stone_report.notes)
     assert "EXAMPLE cube" in notes and "shapematters paper" in notes
-    assert "PLACEHOLDER" in notes
+    assert "PLACEHOLDER" not in notes  # the example is of the calibrated material
+
+
+def test_a_cube_of_the_placeholder_material_says_so(stone_report):
+    """Predictions from a cube whose runs used the uncalibrated material carry that warning."""
+    info = dataclasses.replace(stone_report.cube, material=PLACEHOLDER_MATERIAL)
+    assert info.placeholder and not stone_report.cube.placeholder
+    assert any("PLACEHOLDER" in note and PLACEHOLDER_MATERIAL in note for note in info.notes())
 
 
 def test_stone_index_values_follow_from_its_predicted_load(stone_report):
@@ -73,7 +89,7 @@ def test_output_files_carry_units_and_are_never_overwritten(stone_report, tmp_pa
     written = write_report(stone_report, out)
     assert sorted(p.name for p in written) == sorted(OUTPUT_FILES)
     data = json.loads((out / "report.json").read_text())
-    assert data["cube"]["material_is_placeholder"] is True
+    assert data["cube"]["material_is_placeholder"] is False
     assert data["index_values"]["units"]["point_load_index_50_MPa"] == "MPa"
     assert data["descriptors"]["units"]["sa_v"] == "mm^-1"
     assert {r["unit"] for r in data["predictions"]["rows"]} == {"kN", "MPa", "GPa"}
@@ -141,7 +157,7 @@ def test_predict_works_after_a_plain_install_in_a_fresh_venv(tmp_path):
                           timeout=1200)
     assert done.returncode == 0, done.stderr
     assert "95% interval" in done.stdout and "peak_force" in done.stdout
-    assert "EXAMPLE cube" in done.stdout and "PLACEHOLDER" in done.stdout
+    assert "EXAMPLE cube" in done.stdout and f"material {DEFAULT_MATERIAL}," in done.stdout
     assert np.isfinite(float(done.stdout.split("peak_force")[1].split()[2]))
 
 

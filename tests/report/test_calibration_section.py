@@ -68,11 +68,11 @@ def section():
 
 
 def test_an_uncalibrated_material_is_said_to_be_one(section, tmp_path):
-    _cube_material()
+    material, _ = _cube_material()
     M.use(tmp_path / "nothing-here")
     text = M.summary_text()
     assert "no calibration" in text and "shapematters calibrate" in text
-    assert "siltstone_placeholder" in text
+    assert material.name in text
     assert M.targets_table().empty and M.surrogate_table().empty
     assert M.design_figure().texts or M.design_figure().axes[0].texts
     assert len(M.material_table()) >= 9  # the cube's values are shown all the same
