@@ -134,4 +134,4 @@ def test_the_verdict_record_is_the_reports_tally(planted_cube, tmp_path):
     A.use(planted_cube[0])
     counts = ", ".join(f"{n} {v}" for v, n in record["tally"]["screen"].items())
     assert f"Of {len(pd.read_csv(tmp_path / 'paper_checked_screen.csv'))} claims: {counts}." \
-        in C.summary_text()
+        in shown(C.summary_text())
