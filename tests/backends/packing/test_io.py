@@ -128,7 +128,8 @@ ESYS_SCRIPT = textwrap.dedent("""
         interactionName="bonds", fieldName="count", fileName=out, fileFormat="SUM",
         beginTimeStep=0, endTimeStep=1, timeStepIncr=1))
     sim.run()
-    print("RESULT", n, open(out).read().split()[0], flush=True)
+    with open(os.path.join(os.path.dirname(sys.argv[1]), "result.txt"), "w") as f:
+        f.write(f"{n} {open(out).read().split()[0]}")
 """)
 
 
@@ -143,9 +144,10 @@ def test_esys_particle_reads_our_geo(specimen, tmp_path):
     run = subprocess.run(["mpirun", "--allow-run-as-root", "--oversubscribe", "-np", "2",
                           "esysparticle", str(script), str(geo), repr(spacing)],
                          capture_output=True, text=True, timeout=120, cwd=tmp_path, check=False)
-    result = [line for line in run.stdout.splitlines() if line.startswith("RESULT")]
-    assert result, run.stderr[-2000:]
-    _, n, n_bonds = result[0].split()
+    # the counts go to a file: MPI ranks share stdout, and a worker's line can land inside ours
+    result = tmp_path / "result.txt"
+    assert result.exists(), run.stderr[-2000:]
+    n, n_bonds = result.read_text().split()
     assert int(n) == specimen.n_particles
     assert int(float(n_bonds)) == specimen.n_bonds
 
