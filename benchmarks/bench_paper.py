@@ -36,6 +36,8 @@ from pathlib import Path
 
 import pandas as pd
 
+from shapematters.io import write_text_atomic
+
 sys.path.insert(0, str(Path(__file__).parent))
 from _machine import cpu_model  # noqa: E402
 
@@ -133,17 +135,20 @@ def cost_summary(runs: pd.DataFrame) -> dict:
     return out
 
 
+def write_run_costs(campaign: Path, out_name: str) -> dict:
+    """Write the campaign's run-cost table as ``<out stem>_runs.csv``; returns its summary."""
+    runs = run_costs(campaign)
+    write_text_atomic(RESULTS / f"{Path(out_name).stem}_runs.csv", runs.to_csv(index=False))
+    return cost_summary(runs)
+
+
 def tabulate(base: Path, out_name: str) -> dict:
     """Write the run-cost table and summary of a kept bench folder's campaign (``--keep``):
     ``<out stem>_runs.csv`` and the summary under ``"campaign"`` in ``out_name``."""
-    from shapematters.io import write_text_atomic
-
-    runs = run_costs(base / "clone" / "data" / "campaigns" / "paper")
-    stem = Path(out_name).stem
-    write_text_atomic(RESULTS / f"{stem}_runs.csv", runs.to_csv(index=False))
     record_path = RESULTS / out_name
     record = json.loads(record_path.read_text()) if record_path.exists() else {}
-    record["campaign"] = cost_summary(runs)
+    record["campaign"] = write_run_costs(base / "clone" / "data" / "campaigns" / "paper",
+                                         out_name)
     write_text_atomic(record_path, json.dumps(record, indent=1))
     return record
 
@@ -182,19 +187,12 @@ def main(workers: int | None, specimens: str | None, skip_report: bool, keep: st
             out["job_s"], lines = _timed(cmd, clone, env, log)
             out["total_s"] = time.perf_counter() - start
             out["stages"] = _stages(lines)
-            runs = run_costs(clone / "data" / "campaigns" / "paper")
-            out["campaign"] = cost_summary(runs)
-            from shapematters.io import write_text_atomic
-
-            write_text_atomic(RESULTS / f"{Path(out_name).stem}_runs.csv",
-                              runs.to_csv(index=False))
+            out["campaign"] = write_run_costs(clone / "data" / "campaigns" / "paper", out_name)
     finally:
         if not keep:
             shutil.rmtree(base, ignore_errors=True)
     out["machine"]["load_average_at_end"] = _load()
     out["met"] = out["job_s"] <= TARGET_S
-    from shapematters.io import write_text_atomic
-
     write_text_atomic(RESULTS / out_name, json.dumps(out, indent=1))
     print(f"main job from a fresh clone: clone {out['clone_s']:.0f} s, install "
           f"{out['install_s']:.0f} s, shapematters paper {out['job_s']:.0f} s "
