@@ -25,7 +25,6 @@ and ``esys-particle``; minutes on one core).
 from __future__ import annotations
 
 import json
-import subprocess
 import sys
 import tempfile
 import time
@@ -37,23 +36,11 @@ ROOT = Path(__file__).resolve().parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT.parent / "tests"))
 from _machine import cpu_model  # noqa: E402
+from conftest import write_gengeo_disk  # noqa: E402
 
 RESULTS = ROOT / "results"
 #: The scene of the test (``test_esys_plain.SCENE``): 0.25 m/s, half the stability limit.
 SCENE = {"platen_speed_m_s": 0.25, "dt_safety": 0.5}
-
-
-def gengeo_disk(folder: Path) -> Path:
-    """GenGeo's ``.geo`` file of the test packing, written into ``folder``."""
-    from conftest import GENGEO_DISK
-    from needs import DEBIAN_PYTHON
-
-    script = folder / "make_disk.py"
-    script.write_text(GENGEO_DISK)
-    geo = folder / "disk.geo"
-    subprocess.run([DEBIAN_PYTHON, str(script), str(geo)], capture_output=True, timeout=600,
-                   check=True, cwd=folder)
-    return geo
 
 
 def rounding_spread(specimen, material, scene) -> dict:
@@ -131,7 +118,7 @@ def main() -> dict:
     from shapematters.io import atomic_path
 
     with tempfile.TemporaryDirectory() as folder:
-        out = compare(gengeo_disk(Path(folder)))
+        out = compare(write_gengeo_disk(Path(folder)))
     out["machine"] = cpu_model()
     print(json.dumps(out, indent=1))
     path = RESULTS / "esys_plain_agreement.json"

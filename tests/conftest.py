@@ -39,17 +39,25 @@ def tiny():
     return tiny_specimen()
 
 
-@pytest.fixture(scope="session")
-def gengeo_disk(tmp_path_factory):
-    """GenGeo's ``.geo`` file of :data:`GENGEO_DISK` (skips without ``python3-gengeo``)."""
-    from needs import DEBIAN_PYTHON, gengeo_available
+def write_gengeo_disk(folder):
+    """Run GenGeo (Debian's python3) on :data:`GENGEO_DISK`; returns the ``.geo`` file it
+    writes into ``folder``.  The fixture below and ``benchmarks/esys_plain_agreement.py``
+    both take the test packing from here."""
+    from needs import DEBIAN_PYTHON
 
-    if not gengeo_available():
-        pytest.skip("GenGeo (python3-gengeo) not installed")
-    folder = tmp_path_factory.mktemp("gengeo")
     script = folder / "make_disk.py"
     script.write_text(GENGEO_DISK)
     geo = folder / "disk.geo"
     subprocess.run([DEBIAN_PYTHON, str(script), str(geo)], capture_output=True, timeout=600,
                    check=True, cwd=folder)
     return geo
+
+
+@pytest.fixture(scope="session")
+def gengeo_disk(tmp_path_factory):
+    """GenGeo's ``.geo`` file of :data:`GENGEO_DISK` (skips without ``python3-gengeo``)."""
+    from needs import gengeo_available
+
+    if not gengeo_available():
+        pytest.skip("GenGeo (python3-gengeo) not installed")
+    return write_gengeo_disk(tmp_path_factory.mktemp("gengeo"))
