@@ -271,7 +271,9 @@ def test_the_quick_main_job_figures_are_bench_paper_quick_json(readme):
                   f"{static['stop_reasons'].get('force_drop', 0)} of {static['runs']} static "
                   f"runs ended by the failure rule",
                   f"{static['gate_ok']} passed the quasi-static gate",
-                  f"about {DEFAULT_REPLICATES * campaign['engine_cpu_s'] / 3600:.1f} CPU h",
+                  f"about {DEFAULT_REPLICATES * campaign['engine_cpu_s'] / 3600:.1f} CPU h, "
+                  f"some {DEFAULT_REPLICATES * campaign['engine_cpu_s'] / 3600 / 2:.0f} h on "
+                  f"these 2 cores",
                   f"{spaced(min(static['particles'][0], dynamic['particles'][0]))}-"
                   f"{spaced(max(static['particles'][1], dynamic['particles'][1]))} particles")
     runs = pd.read_csv(RESULTS / "bench_paper_quick_runs.csv")
@@ -296,12 +298,13 @@ def test_the_verdict_figures_are_paper_checked_json(readme):
         return str(claims.loc[claim, "ours"])
 
     static_range = ours("F_f static range (kN)").split("–")
+    paper_range = claims.loc["F_f static range (kN)", "paper"].replace("–", "-")
     ratio_low, ratio_high = claims.loc["F_f dynamic / static ≈ 3", "95 % interval"].split("–")
     assert_quoted(readme,
                   f"(R2 {ours('Figure 7: R2 of F_f dynamic on sa_v')} against the paper's "
                   f"{claims.loc['Figure 7: R2 of F_f dynamic on sa_v', 'paper']})",
                   f"static F_f spans {float(static_range[0]):.2f}-{float(static_range[1]):.2f} kN "
-                  f"against the paper's 1.6-16.1 kN",
+                  f"against the paper's {paper_range} kN",
                   f"is {float(ours('F_f dynamic / static ≈ 3')):.2f} (95 % interval "
                   f"{float(ratio_low):.2f}-{float(ratio_high):.2f}) against about 3",
                   f"R2 {ours('Figure 7: R2 of F_f static on sa_v')} against "
